@@ -1,0 +1,28 @@
+# Two entry points (README quick start): `make reproduce` and `make test`.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+OUT ?= results
+
+.PHONY: reproduce test lint bench clean
+
+$(BIN)/insectdyn: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	touch $@
+
+reproduce: $(BIN)/insectdyn
+	$(BIN)/insectdyn reproduce --out $(OUT)
+
+test: $(BIN)/insectdyn
+	$(BIN)/python -m pytest
+
+lint: $(BIN)/insectdyn
+	$(BIN)/ruff check insectdyn tests benchmarks
+
+bench: $(BIN)/insectdyn
+	$(BIN)/python benchmarks/dynamics_speed.py
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache

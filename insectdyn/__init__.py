@@ -1,0 +1,61 @@
+"""insectdyn: flight dynamics of flapping-wing insects.
+
+Library entry points (see README.md and docs/):
+
+- :func:`load_model` — the hawkmoth (or any insect URDF with the same joint names);
+- :func:`kinematics_for_speed` — per-speed wing kinematics presets;
+- :func:`simulate` — free flight on Pinocchio with prescribed wings;
+- :class:`BodyState` — the body's initial state (Pinocchio conventions);
+- :func:`trim`, :func:`stability`, :func:`floquet` — trim, linear stability and Floquet analysis.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from insectdyn.dynamics.state import BodyState
+from insectdyn.errors import ConvergenceError, InsectdynError, ParameterError
+from insectdyn.kinematics import WingKinematics, kinematics_preset
+from insectdyn.model import InsectModel, load_model, load_parameters, write_urdf
+
+if TYPE_CHECKING:
+    from insectdyn.flight.simulate import Trajectory
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BodyState",
+    "ConvergenceError",
+    "InsectModel",
+    "InsectdynError",
+    "ParameterError",
+    "Trajectory",
+    "WingKinematics",
+    "floquet",
+    "kinematics_for_speed",
+    "load_model",
+    "load_parameters",
+    "simulate",
+    "stability",
+    "trim",
+    "write_urdf",
+]
+
+
+def kinematics_for_speed(speed: float, model: InsectModel | None = None) -> WingKinematics:
+    """Preset wing kinematics at ``speed`` m/s (0-4) for ``model`` (default: the hawkmoth)."""
+    model = model or load_model()
+    return kinematics_preset(speed, model.geometry.planform.r2)
+
+
+def __getattr__(name: str):
+    # Heavier layers load on first use, so `import insectdyn` stays quick.
+    if name in ("simulate", "Trajectory"):
+        from insectdyn.flight import simulate as _sim
+
+        return getattr(_sim, name)
+    if name in ("trim", "stability", "floquet"):
+        from insectdyn import flight
+
+        return getattr(flight, name)
+    raise AttributeError(f"module 'insectdyn' has no attribute {name!r}")

@@ -1,0 +1,307 @@
+"""Stateless numba kernels of the vortex-lattice method.
+
+Everything here is a pure function of contiguous float64 arrays; the solver in
+:mod:`insectdyn.aero.uvlm` keeps all state.  The kernels are
+
+* :func:`segment_velocity` -- Biot--Savart law of one straight vortex segment with a finite
+  (Vatistas ``n = 2``) core, Katz & Plotkin (2001) eq. 10.115 times the core factor;
+* :func:`induced_velocity` -- velocity induced by many segments at many points (``prange`` over
+  the points, the inner loop over a structure-of-arrays block so that it vectorises);
+* :func:`ring_influence_matrix` -- normal-wash of unit vortex rings of a structured ring grid at
+  collocation points (Katz & Plotkin 2001, sec. 12.3, the ``a_KL`` coefficients);
+* :func:`pack_sheet_segments` -- the net (merged) segments of a structured vortex-ring sheet
+  (wing lattice or wake) with their core radii, written into the structure-of-arrays block.
+
+Core model.  A segment of circulation ``Gamma`` from ``A`` to ``B`` induces at ``P``
+(``r1 = P - A``, ``r2 = P - B``, ``r0 = B - A``, ``h = |r1 x r2| / |r0|`` the distance from the
+line)::
+
+    u = Gamma/(4 pi) * (r1 x r2)/|r1 x r2|^2 * r0.(r1/|r1| - r2/|r2|) * h^2/sqrt(rc^4 + h^4)
+
+The last factor is Vatistas' ``n = 2`` profile (Vatistas, Kozel & Mih 1991, Exp. Fluids 11:73),
+a close rational fit of the Lamb--Oseen vortex whose radius of maximum swirl is ``rc``.  Written
+over a common denominator it is evaluated as::
+
+    u = Gamma/(4 pi) * (r1 x r2) * [ (r0.r1)/sqrt(|r1|^2 X) - (r0.r2)/sqrt(|r2|^2 X) ],
+    X = |r1 x r2|^4 + rc^4 |r0|^4
+
+which is finite wherever ``rc > 0``; a point on a segment end or on the segment's line gives
+exactly zero (the cross product vanishes and the radicands are floored at ``_TINY``).
+
+Floating point.  The kernels are compiled with the ``reassoc``/``contract``/``arcp``/``nsz``
+fast-math flags only, which allow the inner sum to vectorise but keep NaN and infinity
+semantics, so that a blowing-up wake is still detected by the solver.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+__all__ = [
+    "SOA_ROWS",
+    "induced_velocity",
+    "induced_velocity_soa",
+    "pack_segments",
+    "pack_sheet_segments",
+    "ring_influence_matrix",
+    "segment_velocity",
+    "sheet_segment_count",
+]
+
+#: Rows of the structure-of-arrays segment block: ax, ay, az, bx, by, bz, Gamma/(4 pi), rc^2,
+#: |B - A|^2.
+SOA_ROWS = 9
+_FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
+_TINY = 1e-300
+_INV_4PI = 1.0 / (4.0 * math.pi)
+
+
+@nb.njit(cache=True, fastmath=_FASTMATH, inline="always")
+def _segment_kernel(px, py, pz, ax, ay, az, bx, by, bz, g4pi, rc2, r0sq):
+    """Velocity (3 floats) of one cored segment; ``g4pi = Gamma/(4 pi)``, ``r0sq = |B-A|^2``."""
+    r1x = px - ax
+    r1y = py - ay
+    r1z = pz - az
+    r2x = px - bx
+    r2y = py - by
+    r2z = pz - bz
+    cx = r1y * r2z - r1z * r2y
+    cy = r1z * r2x - r1x * r2z
+    cz = r1x * r2y - r1y * r2x
+    c2 = cx * cx + cy * cy + cz * cz
+    s1 = r1x * r1x + r1y * r1y + r1z * r1z
+    s2 = r2x * r2x + r2y * r2y + r2z * r2z
+    r0x = bx - ax
+    r0y = by - ay
+    r0z = bz - az
+    d1 = r0x * r1x + r0y * r1y + r0z * r1z
+    d2 = r0x * r2x + r0y * r2y + r0z * r2z
+    core = rc2 * r0sq
+    x = c2 * c2 + core * core
+    # d1/(|r1| sqrt(x)) - d2/(|r2| sqrt(x)); two sqrt-of-reciprocal are cheaper than three
+    # square roots and one division on the shared divide/sqrt unit.
+    f = g4pi * (d1 * math.sqrt(1.0 / max(s1 * x, _TINY))
+                - d2 * math.sqrt(1.0 / max(s2 * x, _TINY)))
+    return f * cx, f * cy, f * cz
+
+
+@nb.njit(cache=True, fastmath=_FASTMATH)
+def segment_velocity(point, start, end, gamma, core_radius_sq):
+    """Velocity (3,) induced at ``point`` by one segment ``start -> end`` of circulation ``gamma``
+    with core radius squared ``core_radius_sq`` (Katz & Plotkin eq. 10.115, Vatistas core)."""
+    r0sq = (end[0] - start[0]) ** 2 + (end[1] - start[1]) ** 2 + (end[2] - start[2]) ** 2
+    ux, uy, uz = _segment_kernel(
+        point[0], point[1], point[2], start[0], start[1], start[2],
+        end[0], end[1], end[2], gamma * _INV_4PI, core_radius_sq, r0sq,
+    )
+    out = np.empty(3)
+    out[0] = ux
+    out[1] = uy
+    out[2] = uz
+    return out
+
+
+@nb.njit(cache=True)
+def pack_segments(start, end, gamma, core_radius_sq):
+    """Structure-of-arrays block (SOA_ROWS, M) of segments given as (M,3),(M,3),(M,),(M,)."""
+    m = start.shape[0]
+    soa = np.empty((SOA_ROWS, m))
+    for s in range(m):
+        for d in range(3):
+            soa[d, s] = start[s, d]
+            soa[3 + d, s] = end[s, d]
+        soa[6, s] = gamma[s] * _INV_4PI
+        soa[7, s] = core_radius_sq[s]
+        soa[8, s] = ((end[s, 0] - start[s, 0]) ** 2 + (end[s, 1] - start[s, 1]) ** 2
+                     + (end[s, 2] - start[s, 2]) ** 2)
+    return soa
+
+
+@nb.njit(cache=True, parallel=True, fastmath=_FASTMATH)
+def induced_velocity_soa(points, soa, min_core_radius_sq):
+    """Velocity (P,3) induced at ``points`` (P,3) by the segments of the block ``soa``.
+
+    ``min_core_radius_sq`` floors every segment's core (used to regularise the bound vortices
+    when the evaluation points are wake vertices that may approach the wing).
+    """
+    npts = points.shape[0]
+    nseg = soa.shape[1]
+    out = np.zeros((npts, 3))
+    ax = soa[0]
+    ay = soa[1]
+    az = soa[2]
+    bx = soa[3]
+    by = soa[4]
+    bz = soa[5]
+    g4 = soa[6]
+    rc2 = soa[7]
+    r0sq = soa[8]
+    for i in nb.prange(npts):
+        px = points[i, 0]
+        py = points[i, 1]
+        pz = points[i, 2]
+        ux = 0.0
+        uy = 0.0
+        uz = 0.0
+        for s in range(nseg):
+            vx, vy, vz = _segment_kernel(
+                px, py, pz, ax[s], ay[s], az[s], bx[s], by[s], bz[s], g4[s],
+                max(rc2[s], min_core_radius_sq), r0sq[s],
+            )
+            ux += vx
+            uy += vy
+            uz += vz
+        out[i, 0] = ux
+        out[i, 1] = uy
+        out[i, 2] = uz
+    return out
+
+
+def induced_velocity(points, start, end, gamma, core_radius_sq, min_core_radius_sq=0.0):
+    """Velocity (P,3) induced at ``points`` by segments ``start[s] -> end[s]`` (M,3) of
+    circulation ``gamma`` (M,) and core radius squared ``core_radius_sq`` (M,)."""
+    soa = pack_segments(
+        np.ascontiguousarray(start, dtype=np.float64),
+        np.ascontiguousarray(end, dtype=np.float64),
+        np.ascontiguousarray(gamma, dtype=np.float64),
+        np.ascontiguousarray(core_radius_sq, dtype=np.float64),
+    )
+    return induced_velocity_soa(
+        np.ascontiguousarray(points, dtype=np.float64), soa, float(min_core_radius_sq)
+    )
+
+
+@nb.njit(cache=True, fastmath=_FASTMATH, inline="always")
+def _ring_velocity(px, py, pz, grid, i, j, g4pi, rc2):
+    """Velocity of ring (i, j) of a ring-vertex grid, traversed v0=(i,j+1) -> v1=(i,j) ->
+    v2=(i+1,j) -> v3=(i+1,j+1) (positive circulation = lift along +normal, see lattice.py)."""
+    ux = 0.0
+    uy = 0.0
+    uz = 0.0
+    for leg in range(4):
+        if leg == 0:
+            ia, ja, ib, jb = i, j + 1, i, j
+        elif leg == 1:
+            ia, ja, ib, jb = i, j, i + 1, j
+        elif leg == 2:
+            ia, ja, ib, jb = i + 1, j, i + 1, j + 1
+        else:
+            ia, ja, ib, jb = i + 1, j + 1, i, j + 1
+        ax = grid[ia, ja, 0]
+        ay = grid[ia, ja, 1]
+        az = grid[ia, ja, 2]
+        bx = grid[ib, jb, 0]
+        by = grid[ib, jb, 1]
+        bz = grid[ib, jb, 2]
+        r0sq = (bx - ax) ** 2 + (by - ay) ** 2 + (bz - az) ** 2
+        vx, vy, vz = _segment_kernel(px, py, pz, ax, ay, az, bx, by, bz, g4pi, rc2, r0sq)
+        ux += vx
+        uy += vy
+        uz += vz
+    return ux, uy, uz
+
+
+@nb.njit(cache=True, parallel=True, fastmath=_FASTMATH)
+def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirror_y):
+    """Normal-wash ``A[i, k] = n_i . u_k(P_i)`` of the unit rings of a ring grid.
+
+    ``points``/``normals`` (N,3); ``ring_grid`` (nc+1, ns+1, 3) ring vertices; ring
+    ``k = i*ns + j`` carries circulation ``sign`` (the lattice orientation).  With ``mirror_y``
+    the rings are the mirror images in the plane y = 0 (vertices y -> -y, circulation
+    negated, because vorticity is a pseudovector), Katz & Plotkin sec. 12.3.
+    """
+    npts = points.shape[0]
+    nc = ring_grid.shape[0] - 1
+    ns = ring_grid.shape[1] - 1
+    grid = ring_grid.copy()
+    g = sign * _INV_4PI
+    if mirror_y:
+        g = -g
+        for a in range(nc + 1):
+            for b in range(ns + 1):
+                grid[a, b, 1] = -grid[a, b, 1]
+    out = np.empty((npts, nc * ns))
+    for p in nb.prange(npts):
+        px = points[p, 0]
+        py = points[p, 1]
+        pz = points[p, 2]
+        nx = normals[p, 0]
+        ny = normals[p, 1]
+        nz = normals[p, 2]
+        for i in range(nc):
+            for j in range(ns):
+                ux, uy, uz = _ring_velocity(px, py, pz, grid, i, j, g, core_radius_sq)
+                out[p, i * ns + j] = ux * nx + uy * ny + uz * nz
+    return out
+
+
+@nb.njit(cache=True)
+def sheet_segment_count(n_rows, n_cols):
+    """Number of merged segments of a sheet of ``n_rows x n_cols`` rings."""
+    return (n_rows + 1) * n_cols + n_rows * (n_cols + 1)
+
+
+@nb.njit(cache=True)
+def pack_sheet_segments(
+    vertices, gamma, sign, row_age, core0_sq, growth, squire, out, offset, mirror_y
+):
+    """Write the merged segments of a structured ring sheet into ``out[:, offset:]``.
+
+    ``vertices`` (R+1, S+1, 3), ``gamma`` (R, S) ring circulations, ``sign`` the orientation.
+    Ring (r, j) is traversed as in :func:`ring_influence_matrix`; the net strength of a shared
+    leg is the difference of the two rings' circulations (Katz & Plotkin sec. 13.6), so every
+    leg is evaluated once:
+
+    * spanwise leg (r, j) -> (r, j+1): ``sign * (gamma[r-1, j] - gamma[r, j])``;
+    * chordwise leg (r, j) -> (r+1, j): ``sign * (gamma[r, j] - gamma[r, j-1])``
+
+    (zero outside the sheet).  Core radius squared of a leg (Squire 1965 / Lamb--Oseen growth,
+    see :class:`insectdyn.aero.uvlm.UVLMOptions`)::
+
+        rc^2 = core0_sq + growth * (1 + squire * |Gamma_leg|) * age
+
+    with ``growth = 4 a_L nu`` and ``squire = a_1 / nu``; ``age`` is the vertex-row age
+    ``row_age`` (R+1,) for spanwise legs and the mean of the two rows for chordwise legs.
+    With ``mirror_y`` the mirror image in y = 0 is written (y negated, circulation negated).
+    Returns the offset after the last segment written.
+    """
+    nr = gamma.shape[0]
+    ncol = gamma.shape[1]
+    ysign = -1.0 if mirror_y else 1.0
+    gsign = -sign * _INV_4PI if mirror_y else sign * _INV_4PI
+    k = offset
+    for r in range(nr + 1):
+        for j in range(ncol):
+            gprev = gamma[r - 1, j] if r > 0 else 0.0
+            gcur = gamma[r, j] if r < nr else 0.0
+            glegs = gprev - gcur
+            k = _write_leg(vertices, r, j, r, j + 1, glegs, gsign, ysign, row_age[r],
+                           core0_sq, growth, squire, out, k)
+    for r in range(nr):
+        age = 0.5 * (row_age[r] + row_age[r + 1])
+        for j in range(ncol + 1):
+            gcur = gamma[r, j] if j < ncol else 0.0
+            gprev = gamma[r, j - 1] if j > 0 else 0.0
+            k = _write_leg(vertices, r, j, r + 1, j, gcur - gprev, gsign, ysign, age,
+                           core0_sq, growth, squire, out, k)
+    return k
+
+
+@nb.njit(cache=True, inline="always")
+def _write_leg(vertices, ra, ja, rb, jb, gleg, gsign, ysign, age, core0_sq, growth, squire,
+               out, k):
+    out[0, k] = vertices[ra, ja, 0]
+    out[1, k] = ysign * vertices[ra, ja, 1]
+    out[2, k] = vertices[ra, ja, 2]
+    out[3, k] = vertices[rb, jb, 0]
+    out[4, k] = ysign * vertices[rb, jb, 1]
+    out[5, k] = vertices[rb, jb, 2]
+    out[6, k] = gsign * gleg
+    out[7, k] = core0_sq + growth * (1.0 + squire * abs(gleg)) * age
+    out[8, k] = ((vertices[rb, jb, 0] - vertices[ra, ja, 0]) ** 2
+                 + (vertices[rb, jb, 1] - vertices[ra, ja, 1]) ** 2
+                 + (vertices[rb, jb, 2] - vertices[ra, ja, 2]) ** 2)
+    return k + 1

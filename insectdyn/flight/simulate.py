@@ -1,0 +1,187 @@
+"""Coupled time marching: free body, prescribed wings, optional aerodynamics.
+
+:func:`simulate` integrates the body on SE(3) (RKMK4, fixed step or adaptive) with the hybrid
+dynamics of :mod:`insectdyn.dynamics.multibody`. Stateful aerodynamic models (a wake) see one
+wrench evaluation per stage at the current wake and advance their wake once per accepted step.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from insectdyn.aero.base import AeroModel, resolve_aero
+from insectdyn.dynamics.integrators import integrate_adaptive, integrate_fixed
+from insectdyn.dynamics.multibody import full_state, gravity_model, hybrid_dynamics
+from insectdyn.dynamics.state import BodyState
+from insectdyn.errors import ParameterError
+from insectdyn.kinematics.wing import WingKinematics
+from insectdyn.model.urdf import SIDES, InsectModel
+
+
+@dataclass
+class Trajectory:
+    """A simulated flight, in Pinocchio's conventions.
+
+    ``q`` (N, nq) and ``v`` (N, nv) are full configurations and velocities (free-flyer first);
+    ``wrenches`` (N, njoints, 6) the external (aerodynamic) wrenches in joint-local frames;
+    ``joint_torques`` (N, nv-6) the torques that drive the prescribed wing joints;
+    ``wing_power`` (N, 2) the mechanical power Σ τ q̇ of the left and right wing joints.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    wrenches: np.ndarray
+    joint_torques: np.ndarray
+    wing_power: np.ndarray
+    aero: str = "none"
+    meta: dict = field(default_factory=dict)
+
+    def body_state(self, k: int = -1) -> BodyState:
+        return BodyState(self.q[k, :7], self.v[k, :6])
+
+    def flight_mechanics(self) -> dict[str, np.ndarray]:
+        """u, w, q, Θ, x, z over time (see :mod:`insectdyn.dynamics.state`)."""
+        rows = [self.body_state(k).flight_mechanics() for k in range(len(self.t))]
+        return {key: np.array([r[key] for r in rows]) for key in rows[0]}
+
+    def to_dict(self) -> dict:
+        return {"t": self.t.tolist(), "q": self.q.tolist(), "v": self.v.tolist(),
+                "wrenches": self.wrenches.tolist(), "joint_torques": self.joint_torques.tolist(),
+                "wing_power": self.wing_power.tolist(), "aero": self.aero, "meta": self.meta}
+
+    def save(self, path: str | Path) -> Path:
+        """Write as ``.npz`` (arrays) or ``.json``."""
+        path = Path(path)
+        if path.suffix == ".json":
+            path.write_text(json.dumps(self.to_dict()))
+        else:
+            np.savez_compressed(path, t=self.t, q=self.q, v=self.v, wrenches=self.wrenches,
+                                joint_torques=self.joint_torques, wing_power=self.wing_power,
+                                aero=self.aero, meta=json.dumps(self.meta))
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Trajectory:
+        path = Path(path)
+        if not path.is_file():
+            raise ParameterError(f"trajectory file {path}: not found")
+        if path.suffix == ".json":
+            d = json.loads(path.read_text())
+            arrays = {k: np.asarray(d[k]) for k in ("t", "q", "v", "wrenches", "joint_torques",
+                                                    "wing_power")}
+            return cls(**arrays, aero=d.get("aero", "none"), meta=d.get("meta", {}))
+        with np.load(path, allow_pickle=False) as z:
+            return cls(t=z["t"], q=z["q"], v=z["v"], wrenches=z["wrenches"],
+                       joint_torques=z["joint_torques"], wing_power=z["wing_power"],
+                       aero=str(z["aero"]), meta=json.loads(str(z["meta"])))
+
+
+class _Stepper:
+    """Right-hand side of the body's equations for one run (model, data, aero bound)."""
+
+    def __init__(self, model: InsectModel, kinematics: WingKinematics, aero: AeroModel | None,
+                 gravity: bool | float):
+        self.model = model
+        self.kin = kinematics
+        self.aero = aero
+        self.pin_model = gravity_model(model.pin_model, gravity, model.params.gravity)
+        self.data = self.pin_model.createData()
+
+    def evaluate(self, t: float, q_base: np.ndarray, v_base: np.ndarray):
+        q, v, qdd = full_state(self.model, q_base, v_base, self.kin.evaluate(t))
+        wrenches = None
+        if self.aero is not None:
+            a = np.concatenate([np.zeros(6), qdd])
+            wrenches = self.aero.wrenches(t, q, v, a, self.data)
+        a_b, tau = hybrid_dynamics(self.pin_model, self.data, q, v, qdd, wrenches)
+        return q, v, a_b, tau, wrenches
+
+    def accel(self, t: float, q_base: np.ndarray, v_base: np.ndarray) -> np.ndarray:
+        return self.evaluate(t, q_base, v_base)[2]
+
+
+def simulate(model: InsectModel, kinematics: WingKinematics, aero: str | AeroModel | None = None,
+             t_end: float | None = None, x0: BodyState | None = None, gravity: bool = True,
+             steps_per_cycle: int = 100, method: str = "rk4", rtol: float = 1e-8,
+             ) -> Trajectory:
+    """Simulate free flight from ``x0`` (default: at rest, level) for ``t_end`` (default one
+    wingbeat), wings following ``kinematics``.
+
+    ``method="rk4"``: RKMK4 with ``steps_per_cycle`` steps per wingbeat; ``"adaptive"``: RKMK4
+    with step-doubling error control to ``rtol`` (stateless aerodynamics only).
+    """
+    if t_end is None:
+        t_end = kinematics.period
+    if not (isinstance(t_end, int | float) and math.isfinite(t_end) and t_end > 0):
+        raise ParameterError(f"t_end: {t_end!r} must be a positive time in s")
+    if not (isinstance(steps_per_cycle, int) and 4 <= steps_per_cycle <= 100000):
+        raise ParameterError(f"steps_per_cycle: {steps_per_cycle!r} out of allowed range "
+                             "[4, 100000]")
+    if method not in ("rk4", "adaptive"):
+        raise ParameterError(f"method: {method!r}; allowed: rk4, adaptive")
+    x0 = x0 if x0 is not None else BodyState.hover()
+    if not isinstance(x0, BodyState):
+        raise ParameterError("x0: must be an insectdyn.BodyState (e.g. a TrimResult's x0)")
+    aero_model = resolve_aero(aero, model)
+    if aero_model is not None:
+        aero_model.reset()
+        if method == "adaptive" and aero_model.stateful:
+            raise ParameterError(f"method: 'adaptive' needs a stateless aero model, "
+                                 f"{aero_model.name} has a wake; use 'rk4'")
+    stepper = _Stepper(model, kinematics, aero_model, gravity)
+
+    def commit(t, q_b, v_b):
+        if aero_model is not None and aero_model.stateful:
+            q, v, _ = full_state(model, q_b, v_b, kinematics.evaluate(t))
+            aero_model.commit(t, q, v)
+
+    if method == "rk4":
+        n = max(1, round(t_end * kinematics.frequency_hz * steps_per_cycle))
+        times = np.linspace(0.0, t_end, n + 1)
+        commit(0.0, x0.q_base, x0.v_base)
+        qb, vb = integrate_fixed(stepper.accel, x0.q_base, x0.v_base, times, on_step=commit)
+    else:
+        times, qb, vb = integrate_adaptive(stepper.accel, x0.q_base, x0.v_base, 0.0, t_end,
+                                           rtol=rtol, dt0=kinematics.period / steps_per_cycle)
+    return _record(stepper, times, qb, vb, aero_model)
+
+
+def _record(stepper: _Stepper, times, qb, vb, aero_model) -> Trajectory:
+    model = stepper.model
+    nj = model.pin_model.njoints
+    qs, vs, ws, taus = [], [], [], []
+    for t, q_b, v_b in zip(times, qb, vb, strict=True):
+        q, v, _, tau, w = stepper.evaluate(t, q_b, v_b)
+        qs.append(q)
+        vs.append(v)
+        taus.append(tau)
+        ws.append(np.zeros((nj, 6)) if w is None else w)
+    taus_arr, vs_arr = np.array(taus), np.array(vs)
+    power = np.zeros((len(times), 2))
+    for k, side in enumerate(SIDES):
+        for (s, _), iv in model.wing_v_index.items():
+            if s == side:
+                power[:, k] += taus_arr[:, iv - 6] * vs_arr[:, iv]
+    return Trajectory(t=np.asarray(times), q=np.array(qs), v=vs_arr, wrenches=np.array(ws),
+                      joint_torques=taus_arr, wing_power=power,
+                      aero="none" if aero_model is None else aero_model.name)
+
+
+def centroidal_momentum(model: InsectModel, traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """Centre of mass (N, 3) and centroidal momentum (N, 6: linear, angular about the CoM,
+    world-aligned) along a trajectory (Pinocchio ``computeCentroidalMomentum``)."""
+    m = model.pin_model
+    d = m.createData()
+    com, h = [], []
+    for q, v in zip(traj.q, traj.v, strict=True):
+        hg = pin.computeCentroidalMomentum(m, d, q, v)
+        com.append(d.com[0].copy())
+        h.append(hg.vector.copy())
+    return np.array(com), np.array(h)

@@ -1,0 +1,87 @@
+"""Per-speed kinematics presets of the hawkmoth (``insectdyn/data/kinematics_presets.toml``).
+
+Every column of the preset file carries its source or ``assumed:`` reason; the resulting
+:class:`~insectdyn.kinematics.wing.WingKinematics` keeps them in ``provenance``. Between the
+tabulated speeds the columns are interpolated linearly.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from importlib import resources
+
+import numpy as np
+
+from insectdyn.errors import ParameterError
+from insectdyn.kinematics.wing import FourierSeries, SideKinematics, WingKinematics
+
+PRESET_FILE = "kinematics_presets.toml"
+
+
+def _load_table() -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    doc = tomllib.loads(resources.files("insectdyn.data").joinpath(PRESET_FILE).read_text())
+    values, provenance = {}, {}
+    for key, entry in doc.items():
+        values[key] = np.asarray(entry["value"], dtype=float)
+        provenance[key] = (f"source: {entry['source']}" if "source" in entry
+                           else f"assumed: {entry['assumed']}")
+    return values, provenance
+
+
+def preset_speeds() -> np.ndarray:
+    """The tabulated flight speeds (m/s)."""
+    return _load_table()[0]["speed_m_s"].copy()
+
+
+def mid_downstroke_rotation(alpha_incidence: float, speed: float, stroke_plane: float,
+                            r2: float, sweep_rate: float, deviation_rate: float,
+                            phi_mean: float) -> float:
+    """Rotation angle α (rad) giving the geometric incidence ``alpha_incidence`` at r2 at
+    mid-downstroke: α = incidence + atan2(W_n, W_t), where the wing section's velocity relative to
+    still air in the stroke plane is W_t = r2 φ̇ + u cos β cos φ̄ and normal to it
+    W_n = u sin β + r2 θ̇ (flight speed u along the ground x axis)."""
+    w_t = r2 * sweep_rate + speed * math.cos(stroke_plane) * math.cos(phi_mean)
+    w_n = speed * math.sin(stroke_plane) + r2 * deviation_rate
+    return alpha_incidence + math.atan2(w_n, w_t)
+
+
+def kinematics_preset(speed: float, r2: float) -> WingKinematics:
+    """Symmetric hawkmoth kinematics at flight speed ``speed`` (m/s) for a wing with
+    second-moment radius ``r2`` (m).
+
+    φ(t) = φ̄ − (Φ/2) cos ωt (downstroke from t = 0 to T/2), θ(t) = θ_A sin 2ωt,
+    α(t) = ᾱ − A_α sin ωt with A_α from :func:`mid_downstroke_rotation`.
+    """
+    table, provenance = _load_table()
+    speeds = table["speed_m_s"]
+    if not (isinstance(speed, int | float) and math.isfinite(speed)):
+        raise ParameterError(f"speed: {speed!r} must be a finite number in m/s")
+    if not speeds[0] <= speed <= speeds[-1]:
+        raise ParameterError(f"speed: {speed} m/s out of the presets' allowed range "
+                             f"[{speeds[0]:g}, {speeds[-1]:g}] m/s")
+    if not (math.isfinite(r2) and r2 > 0):
+        raise ParameterError(f"r2: {r2!r} must be a positive length in m")
+    col = {k: float(np.interp(speed, speeds, v)) for k, v in table.items()}
+    f = col["frequency_hz"]
+    omega = 2 * math.pi * f
+    half_sweep = math.radians(col["sweep_amplitude_deg"]) / 2
+    dev = math.radians(col["deviation_amplitude_deg"])
+    beta, chi = math.radians(col["stroke_plane_deg"]), math.radians(col["body_angle_deg"])
+    phi_mean, alpha_mean = math.radians(col["phi_mean_deg"]), math.radians(col["alpha_mean_deg"])
+    # Mid-downstroke (ωt = π/2): φ̇ = ω Φ/2, θ̇ = 2ω θ_A cos(π) = −2ω θ_A.
+    alpha_down = mid_downstroke_rotation(
+        math.radians(col["mid_downstroke_incidence_deg"]), speed, beta, r2,
+        omega * half_sweep, -2 * omega * dev, phi_mean)
+    amp = alpha_mean - alpha_down
+    side = SideKinematics(
+        sweep=FourierSeries(phi_mean, cos=(-half_sweep,)),
+        deviation=FourierSeries(0.0, sin=(0.0, dev)),
+        rotation=FourierSeries(alpha_mean, sin=(-amp,)),
+    )
+    provenance = dict(provenance)
+    provenance["rotation_amplitude"] = (
+        f"computed: {math.degrees(amp):.2f} deg for the mid-downstroke incidence at r2 = "
+        f"{r2 * 1e3:.2f} mm")
+    return WingKinematics(frequency_hz=f, left=side, stroke_plane_angle=beta, body_angle=chi,
+                          provenance=provenance)

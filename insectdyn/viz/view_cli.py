@@ -1,0 +1,206 @@
+"""``insectdyn view``: show a trimmed or simulated wingbeat in meshcat, or export it as HTML.
+
+Examples::
+
+    insectdyn view --speed 2 --aero uvlm          # serve on 127.0.0.1, print the URL
+    insectdyn view --result run.npz --export moth.html
+    insectdyn view --result run.npz --port 7010 --no-browser
+
+Bad input (missing result file, unknown speed or model, a given port in use) prints one line
+``insectdyn view: error: ...`` and exits with status 2. Ctrl-C stops the server.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+from insectdyn.errors import InsectdynError, ParameterError
+
+SPEEDS_M_S = (0.0, 1.0, 2.0, 3.0, 4.0)  # forward-speed presets of the paper's Table 1
+AERO_MODELS = ("qs", "uvlm")
+EXIT_BAD_INPUT = 2
+EXIT_FAILURE = 1
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register the ``view`` subcommand; its handler is :func:`run` (``args.func``)."""
+    p = subparsers.add_parser(
+        "view",
+        help="show a wingbeat in meshcat (or export a static HTML page)",
+        description=(
+            "Show the moth flying a trimmed or simulated wingbeat as a looping meshcat "
+            "animation: wing pressure, wake circulation (UVLM) or force arrows (QS), the "
+            "ground frame and the flight path."
+        ),
+    )
+    configure_parser(p)
+    return p
+
+
+def configure_parser(p: argparse.ArgumentParser) -> None:
+    """Options of ``insectdyn view``; values are checked in :func:`run` (one-line errors)."""
+    p.add_argument("--speed", default="0", help="forward speed preset, m/s: 0, 1, 2, 3 or 4")
+    p.add_argument("--aero", default="uvlm", help="aerodynamic model: qs or uvlm")
+    p.add_argument("--result", default=None, help="saved trajectory (.npz or .json) to show")
+    p.add_argument("--urdf", default=None, help="URDF to draw instead of the default hawkmoth")
+    p.add_argument("--export", default=None, metavar="FILE.html",
+                   help="write a self-contained static page instead of serving")
+    p.add_argument("--port", default=None,
+                   help="web port (default: 7000 or the next free one; a given port must be free)")
+    p.add_argument("--no-browser", action="store_true", help="do not open a web browser")
+    p.add_argument("--frames", default="120", help="at most this many animation frames")
+    p.add_argument("--slow-motion", default="50",
+                   help="playback seconds per simulated second (default 50)")
+    p.set_defaults(func=run)
+
+
+def parse_speed(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or value not in SPEEDS_M_S:
+        allowed = ", ".join(f"{s:g}" for s in SPEEDS_M_S)
+        raise ParameterError(f"speed: '{text}' is not a preset; allowed {allowed} (m/s)")
+    return value
+
+
+def parse_aero(text: str) -> str:
+    if text.lower() not in AERO_MODELS:
+        raise ParameterError(f"aero: '{text}' is not a model; allowed {', '.join(AERO_MODELS)}")
+    return text.lower()
+
+
+def parse_port(text: str | None) -> int | None:
+    if text is None:
+        return None
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 1024 <= port <= 65535:
+        raise ParameterError(f"port: '{text}' is not a port number in [1024, 65535]")
+    return port
+
+
+def _positive(name: str, text: str, kind: type) -> Any:
+    try:
+        value = kind(text)
+    except ValueError:
+        value = 0
+    if not value > 0:
+        raise ParameterError(f"{name.replace('_', '-')}: '{text}' must be a positive number")
+    return value
+
+
+def simulated_wingbeat(model: Any, speed: float, aero: str) -> Any:
+    """Trim at ``speed`` and simulate one wingbeat with the aerodynamic layers recorded.
+
+    Written against the planned API ``insectdyn.trim(model, speed=, aero=)`` and
+    ``insectdyn.simulate(model, trim, n_cycles=, aero=, record_aero=True)`` returning an object
+    with ``t``, ``q`` and ``aero_frames``.
+    """
+    import insectdyn
+
+    trim = getattr(insectdyn, "trim", None)
+    simulate = getattr(insectdyn, "simulate", None)
+    if trim is None or simulate is None:
+        raise ParameterError(
+            "speed/aero: this insectdyn has no trim/simulate yet; show a saved run with --result"
+        )
+    trimmed = trim(model, speed=speed, aero=aero)
+    return simulate(model, trimmed, n_cycles=1, aero=aero, record_aero=True)
+
+
+def _load_model(urdf: str | None, rec: Any) -> Any:
+    from insectdyn.viz.export import resolve_model
+    from insectdyn.viz.meshcat_scene import model_from_urdf
+
+    if urdf is not None:
+        return model_from_urdf(urdf)
+    return resolve_model(None, rec) if rec is not None else _default_model()
+
+
+def _default_model() -> Any:
+    from insectdyn.model import load_model
+
+    return load_model()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Carry out ``insectdyn view``; returns the exit status."""
+    try:
+        return _run(args)
+    except InsectdynError as exc:
+        print(f"insectdyn view: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT if isinstance(exc, ParameterError) else EXIT_FAILURE
+
+
+def _run(args: argparse.Namespace) -> int:
+    from insectdyn.viz.export import as_recording, load_recording
+    from insectdyn.viz.meshcat_scene import SceneOptions
+
+    speed = parse_speed(str(args.speed))
+    aero = parse_aero(str(args.aero))
+    port = parse_port(args.port)
+    options = SceneOptions(
+        max_frames=_positive("frames", args.frames, int),
+        slow_motion=_positive("slow_motion", args.slow_motion, float),
+    )
+    if args.result is not None:
+        rec = load_recording(args.result)
+        model = _load_model(args.urdf, rec)
+    else:
+        model = _load_model(args.urdf, None)
+        rec = as_recording(simulated_wingbeat(model, speed, aero))
+    if args.export is not None:
+        from insectdyn.viz.export import export_html
+
+        summary = export_html(rec, args.export, model, options)
+        print(f"wrote {args.export} ({len(summary.frame_indices)} frames, "
+              f"{summary.duration:.2f} s loop){_scales(summary)}")
+        return 0
+    return _serve(rec, model, port, options, open_browser=not args.no_browser)
+
+
+def _scales(summary: Any) -> str:
+    parts = []
+    if summary.pressure_limit is not None:
+        parts.append(f"pressure ±{summary.pressure_limit:.3g} Pa (blue-red)")
+    if summary.circulation_limit is not None:
+        parts.append(f"circulation ±{summary.circulation_limit:.3g} m²/s (purple-green)")
+    if summary.force_scale is not None:
+        parts.append(f"forces {summary.force_scale:.3g} m/N")
+    return "; " + "; ".join(parts) if parts else ""
+
+
+def _serve(rec: Any, model: Any, port: int | None, options: Any, open_browser: bool) -> int:
+    from insectdyn.viz import show
+
+    viewer = show(rec, model, port=port, search_port=port is None, options=options,
+                  open_browser=open_browser)
+    try:
+        print(f"meshcat: {viewer.url} (server pid {viewer.server.pid}; Ctrl-C to stop)"
+              f"{_scales(viewer.summary)}", flush=True)
+        while viewer.server.alive():
+            time.sleep(0.2)
+        print("insectdyn view: error: the meshcat server stopped unexpectedly", file=sys.stderr)
+        return EXIT_FAILURE
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        viewer.stop()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry (``python -m insectdyn.viz.view_cli``), until ``insectdyn view`` exists."""
+    parser = argparse.ArgumentParser(prog="insectdyn view")
+    configure_parser(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

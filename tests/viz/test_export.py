@@ -1,0 +1,284 @@
+"""The exported page holds the expected scene: meshcat's commands decoded, not searched as text.
+
+Each check compares a decoded command with the input arrays it was built from (panel corners,
+pressures through the colour map, wake segments, flight path, URDF colour) or with a geometric
+fact (arrow tip = origin + scale·F), so nothing is compared with a stored output.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+
+import numpy as np
+import pytest
+import umsgpack
+
+from insectdyn.errors import ParameterError
+from insectdyn.viz import export_html
+from insectdyn.viz.export import FlightRecording, load_recording, save_recording
+from insectdyn.viz.meshcat_scene import (
+    CIRCULATION_CMAP,
+    PRESSURE_CMAP,
+    SceneOptions,
+    arrow_lines,
+    frame_subset,
+    map_colors,
+    quad_mesh,
+)
+
+from .conftest import BODY_RGBA
+
+F32_TOL = 1e-6  # float32 storage of metre-scale coordinates: relative rounding 6e-8, 10x margin
+COLOR_TOL = 1e-6  # colours stored as float32 in [0, 1]
+
+
+def decode_page(html: str) -> list[dict]:
+    """The meshcat commands of an exported page, in order (msgpack, base64 in a JSON array)."""
+    match = re.search(
+        r'<script id="insectdyn-commands" type="application/json">(.*?)</script>', html, re.S
+    )
+    assert match, "the page has no embedded command list"
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in json.loads(match.group(1))]
+
+
+def f32(attr: dict) -> np.ndarray:
+    """A packed three.js buffer attribute as an (n, itemSize) array."""
+    dtype = {"Float32Array": np.float32, "Uint32Array": np.uint32}[attr["type"]]
+    return np.frombuffer(attr["array"].data, dtype=dtype).reshape(-1, attr["itemSize"])
+
+
+def scene_objects(commands: list[dict]) -> dict[str, dict]:
+    return {c["path"]: c["object"] for c in commands if c["type"] == "set_object"}
+
+
+def buffer_attributes(obj: dict) -> dict:
+    return obj["geometries"][0]["data"]["attributes"]
+
+
+@pytest.fixture(scope="module")
+def uvlm_page(tmp_path_factory, uvlm_recording, fixture_model):
+    path = tmp_path_factory.mktemp("export") / "uvlm.html"
+    summary = export_html(uvlm_recording, path, fixture_model)
+    return decode_page(path.read_text()), summary
+
+
+@pytest.fixture(scope="module")
+def qs_page(tmp_path_factory, qs_recording, fixture_model):
+    path = tmp_path_factory.mktemp("export") / "qs.html"
+    summary = export_html(qs_recording, path, fixture_model)
+    return decode_page(path.read_text()), summary
+
+
+def test_moth_nodes_come_from_the_urdf(uvlm_page, fixture_model):
+    commands, _ = uvlm_page
+    objects = scene_objects(commands)
+    for geom in fixture_model.visual_model.geometryObjects:
+        assert f"/meshcat/insectdyn/moth/visuals/{geom.name}" in objects
+    body = objects["/meshcat/insectdyn/moth/visuals/body_0"]
+    assert body["geometries"][0]["type"] == "BoxGeometry"
+    rgb = [int(c * 255) for c in BODY_RGBA[:3]]  # Pinocchio's conversion of the URDF colour
+    assert body["materials"][0]["color"] == (rgb[0] << 16) + (rgb[1] << 8) + rgb[2]
+
+
+def test_ground_frame_and_flight_path(uvlm_page, uvlm_recording):
+    commands, _ = uvlm_page
+    objects = scene_objects(commands)
+    assert objects["/meshcat/insectdyn/ground/triad"]["object"]["type"] == "LineSegments"
+    assert objects["/meshcat/insectdyn/ground/grid"]["object"]["type"] == "LineSegments"
+    path = objects["/meshcat/insectdyn/path"]
+    assert path["object"]["type"] == "Line"
+    points = f32(buffer_attributes(path)["position"])
+    np.testing.assert_allclose(points, uvlm_recording.q[:, :3], atol=F32_TOL)
+
+
+def test_wing_surfaces_are_the_panels_coloured_by_pressure(uvlm_page, uvlm_recording):
+    commands, summary = uvlm_page
+    objects = scene_objects(commands)
+    for k in (0, len(uvlm_recording.t) // 2):
+        frame = uvlm_recording.aero_frames[summary.frame_indices[k]]
+        for w in range(2):
+            mesh = objects[f"/meshcat/insectdyn/wing_pressure/f{k:04d}/s{w}"]
+            attrs = buffer_attributes(mesh)
+            panels = frame["wing_panels"][w]
+            np.testing.assert_allclose(
+                f32(attrs["position"]), panels.reshape(-1, 3), atol=F32_TOL
+            )
+            expected = np.repeat(
+                map_colors(frame["wing_pressure"][w], summary.pressure_limit, PRESSURE_CMAP),
+                4, axis=0,
+            )
+            np.testing.assert_allclose(f32(attrs["color"]), expected, atol=COLOR_TOL)
+            assert mesh["materials"][0]["vertexColors"]
+            faces = f32(mesh["geometries"][0]["data"]["index"])
+            assert faces.shape == (2 * len(panels), 3)
+
+
+def test_wake_filaments_coloured_by_circulation(uvlm_page, uvlm_recording):
+    commands, summary = uvlm_page
+    objects = scene_objects(commands)
+    k = len(uvlm_recording.t) - 1
+    frame = uvlm_recording.aero_frames[summary.frame_indices[k]]
+    wake = objects[f"/meshcat/insectdyn/wake/f{k:04d}"]
+    assert wake["object"]["type"] == "LineSegments"
+    attrs = buffer_attributes(wake)
+    np.testing.assert_allclose(
+        f32(attrs["position"]), frame["wake_segments"].reshape(-1, 3), atol=F32_TOL
+    )
+    expected = np.repeat(
+        map_colors(frame["wake_gamma"], summary.circulation_limit, CIRCULATION_CMAP), 2, axis=0
+    )
+    np.testing.assert_allclose(f32(attrs["color"]), expected, atol=COLOR_TOL)
+    # the colour half-range is the largest |Γ| in the data (symmetric diverging map)
+    peak = max(np.abs(f["wake_gamma"]).max() for f in uvlm_recording.aero_frames)
+    assert summary.circulation_limit == pytest.approx(peak)
+
+
+def test_quasi_steady_shows_force_arrows_instead_of_wakes(qs_page, qs_recording):
+    commands, summary = qs_page
+    objects = scene_objects(commands)
+    assert not any("/wake/" in p for p in objects)
+    assert "wake" not in summary.layers
+    k = 3
+    arrows = qs_recording.aero_frames[summary.frame_indices[k]]["force_arrows"]
+    node = objects[f"/meshcat/insectdyn/forces/f{k:04d}"]
+    verts = f32(buffer_attributes(node)["position"]).reshape(len(arrows), 6, 3)
+    np.testing.assert_allclose(verts[:, 0], arrows[:, 0], atol=F32_TOL)  # shaft from the origin
+    np.testing.assert_allclose(
+        verts[:, 1], arrows[:, 0] + summary.force_scale * arrows[:, 1], atol=F32_TOL
+    )  # to origin + scale * F
+    # auto scale: the largest force is drawn as long as the scene radius
+    peak = max(np.linalg.norm(f["force_arrows"][:, 1], axis=1).max()
+               for f in qs_recording.aero_frames)
+    assert summary.force_scale * peak == pytest.approx(summary.radius)
+
+
+def visible_at(track: dict, time: float) -> bool:
+    """Value of a discrete boolean track at ``time`` (the last key at or before it)."""
+    value = track["keys"][0]["value"]
+    for key in track["keys"]:
+        if key["time"] <= time + 1e-12:
+            value = key["value"]
+    return value
+
+
+def test_animation_loops_and_shows_one_frame_per_layer(uvlm_page, uvlm_recording):
+    commands, summary = uvlm_page
+    anim = commands[-1]
+    assert anim["type"] == "set_animation"
+    assert anim["options"]["play"] and anim["options"]["repetitions"] == float("inf")
+    clips = {a["path"]: a["clip"] for a in anim["animations"]}
+    times = (uvlm_recording.t[summary.frame_indices] - uvlm_recording.t[0]) * 50.0
+    durations = set()
+    for clip in clips.values():
+        assert clip["fps"] == 1
+        durations.update(t["keys"][-1]["time"] for t in clip["tracks"])
+    assert all(d == pytest.approx(times[-1]) for d in durations)  # all clips loop in step
+    for layer in ("wing_pressure", "wake"):
+        paths = summary.layers[layer]
+        for k, time in enumerate(times[:-1]):
+            shown = [p for p in paths if visible_at(clips[p]["tracks"][0], time)]
+            assert shown == [paths[k]], f"{layer} at frame {k}"
+    body = clips["/meshcat/insectdyn/moth/visuals/body_0"]
+    position = next(t for t in body["tracks"] if t["name"] == ".position")
+    np.testing.assert_allclose(
+        [k["value"] for k in position["keys"]], uvlm_recording.q[summary.frame_indices, :3],
+        atol=1e-12,
+    )
+
+
+def test_camera_aims_at_the_scene(uvlm_page):
+    commands, summary = uvlm_page
+    props = {(c["path"], c["property"]): c["value"] for c in commands
+             if c["type"] == "set_property"}
+    eye = np.array(props[("/Cameras/default/rotated/<object>", "position")])
+    distance = np.linalg.norm(eye)
+    assert distance > summary.radius  # outside the framed sphere
+    shift = next(c for c in commands
+                 if c["type"] == "set_transform" and c["path"] == "/meshcat/insectdyn")
+    T = np.array(shift["matrix"]).reshape(4, 4).T  # column-major
+    np.testing.assert_allclose(T[:3, 3], -summary.center_G, atol=1e-12)
+
+
+def test_frame_subset_keeps_ends_and_limit():
+    idx = frame_subset(1000, 120)
+    assert idx[0] == 0 and idx[-1] == 999 and len(idx) <= 120
+    assert np.all(np.diff(idx) > 0)
+    np.testing.assert_array_equal(frame_subset(10, 120), np.arange(10))
+
+
+def test_max_frames_option(tmp_path, uvlm_recording, fixture_model):
+    summary = export_html(uvlm_recording, tmp_path / "few.html", fixture_model,
+                          options=SceneOptions(max_frames=5))
+    assert len(summary.frame_indices) == 5
+    commands = decode_page((tmp_path / "few.html").read_text())
+    assert sum("/wake/" in p for p in scene_objects(commands)) == 5
+
+
+def test_quad_mesh_splits_each_panel():
+    panels = np.array([[[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]], dtype=float)
+    vertices, faces, colors = quad_mesh(panels, np.array([2.0]), 2.0, PRESSURE_CMAP)
+    np.testing.assert_array_equal(faces, [[0, 1, 2], [0, 2, 3]])
+    np.testing.assert_allclose(colors, np.repeat(map_colors([1e9], 1.0, PRESSURE_CMAP), 4, 0))
+
+
+def test_arrow_barbs_are_short_and_behind_the_tip():
+    arrows = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 2.0]]])
+    v = arrow_lines(arrows, scale=0.5).T.reshape(6, 3)
+    np.testing.assert_allclose(v[1], [0, 0, 1.0], atol=1e-7)
+    for barb in (v[3], v[5]):
+        assert barb[2] == pytest.approx(0.75)  # head = 25 % of the length
+        assert np.linalg.norm(barb - v[1]) < 0.5
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+def test_saved_trajectory_round_trip(tmp_path, uvlm_recording, suffix):
+    path = tmp_path / f"run{suffix}"
+    if suffix == ".npz":
+        save_recording(path, uvlm_recording)
+    else:
+        frames = [{k: (v.tolist() if isinstance(v, np.ndarray) else [a.tolist() for a in v])
+                   for k, v in f.items()} for f in uvlm_recording.aero_frames]
+        path.write_text(json.dumps({"trajectory": {
+            "t": uvlm_recording.t.tolist(), "q": uvlm_recording.q.tolist(),
+            "aero_frames": frames}}))
+    back = load_recording(path)
+    np.testing.assert_array_equal(back.t, uvlm_recording.t)
+    np.testing.assert_array_equal(back.q, uvlm_recording.q)
+    for a, b in zip(back.aero_frames, uvlm_recording.aero_frames, strict=True):
+        assert set(a) == set(b)
+        np.testing.assert_array_equal(a["wake_segments"], b["wake_segments"])
+        np.testing.assert_array_equal(a["wake_gamma"], b["wake_gamma"])
+        for w in range(2):
+            np.testing.assert_array_equal(a["wing_panels"][w], b["wing_panels"][w])
+            np.testing.assert_array_equal(a["wing_pressure"][w], b["wing_pressure"][w])
+
+
+def test_saved_trajectory_keeps_urdf_and_qs_layers(tmp_path, qs_recording, fixture_urdf):
+    rec = FlightRecording(qs_recording.t, qs_recording.q, qs_recording.aero_frames,
+                          urdf=str(fixture_urdf))
+    back = load_recording(save_recording(tmp_path / "qs.npz", rec))
+    assert back.urdf == str(fixture_urdf)
+    assert "wake_segments" not in back.aero_frames[0]
+    np.testing.assert_array_equal(back.aero_frames[5]["force_arrows"],
+                                  qs_recording.aero_frames[5]["force_arrows"])
+
+
+def test_bad_inputs_name_the_field(tmp_path, uvlm_recording, fixture_model):
+    with pytest.raises(ParameterError, match="result: no such file"):
+        load_recording(tmp_path / "missing.npz")
+    (tmp_path / "x.txt").write_text("t")
+    with pytest.raises(ParameterError, match="result: .* neither"):
+        load_recording(tmp_path / "x.txt")
+    with pytest.raises(ParameterError, match="^q:"):
+        FlightRecording(np.arange(3.0), np.zeros((2, 9)))
+    with pytest.raises(ParameterError, match="^t:"):
+        FlightRecording(np.array([0.0, 0.0]), np.zeros((2, 9)))
+    with pytest.raises(ParameterError, match="wing_panels"):
+        FlightRecording([0.0], np.r_[np.zeros(6), 1.0, 0, 0][None],
+                        [{"wing_panels": [np.zeros((3, 3, 3))]}])
+    with pytest.raises(ParameterError, match="export: .* must end in .html"):
+        export_html(uvlm_recording, tmp_path / "x.png", fixture_model)
+    with pytest.raises(ParameterError, match="result_or_trajectory"):
+        export_html(object(), tmp_path / "x.html", fixture_model)
