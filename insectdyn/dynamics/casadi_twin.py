@@ -106,13 +106,13 @@ class CasadiTree:
         return ca.DM.zeros(3), ca.DM(self.axes[i]) * vec[j.idx_v]
 
     # -- algorithms ----------------------------------------------------------------------
-    def rnea(self, q, v, a, fext=None, gravity: bool = True):
-        """Joint forces τ = M a + h − Jᵀ f_ext (Pinocchio's ``rnea``); ``fext`` (njoints, 6)."""
+    def forward(self, q, v, a, gravity: bool = False):
+        """Forward pass: per joint its placement in the parent, and its spatial velocity and
+        acceleration in its local frame (``a₀ = −g`` when ``gravity``, as in Pinocchio)."""
         n = self.njoints
         g = ca.DM(self.gravity) if gravity else ca.DM.zeros(3)
         vel = [(ca.DM.zeros(3), ca.DM.zeros(3))] * n
         acc = [(-g, ca.DM.zeros(3))] + [None] * (n - 1)
-        forces = [None] * n
         placements = [None] * n
         for i in range(1, n):
             parent = self.model.parents[i]
@@ -127,7 +127,28 @@ class CasadiTree:
             av = av + sa + ca.cross(wi, sv) + ca.cross(vi, sw)
             aw = aw + saw + ca.cross(wi, sw)
             vel[i], acc[i] = (vi, wi), (av, aw)
-            fa, na = self._inertia_apply(i, av, aw)
+        return placements, vel, acc
+
+    def placement_in_body(self, placements, joint_id: int) -> _Placement:
+        """Placement of joint ``joint_id``'s frame in the body (root joint) frame."""
+        chain = []
+        i = joint_id
+        while i > 1:
+            chain.append(placements[i])
+            i = self.model.parents[i]
+        M = _Placement(ca.DM.eye(3), ca.DM.zeros(3))
+        for P in reversed(chain):
+            M = M.compose(P)
+        return M
+
+    def rnea(self, q, v, a, fext=None, gravity: bool = True):
+        """Joint forces τ = M a + h − Jᵀ f_ext (Pinocchio's ``rnea``); ``fext`` (njoints, 6)."""
+        n = self.njoints
+        placements, vel, acc = self.forward(q, v, a, gravity)
+        forces = [None] * n
+        for i in range(1, n):
+            vi, wi = vel[i]
+            fa, na = self._inertia_apply(i, *acc[i])
             hv, hw = self._inertia_apply(i, vi, wi)
             f = fa + ca.cross(wi, hv)
             nn = na + ca.cross(wi, hw) + ca.cross(vi, hv)

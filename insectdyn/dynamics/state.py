@@ -57,7 +57,7 @@ class BodyState:
     def flight_mechanics(self) -> dict[str, float]:
         """u, w, q, Θ (and x, z in G, z up) of the longitudinal motion."""
         R = self.rotation
-        theta = math.atan2(-R[2, 0], R[0, 0])  # nose-up pitch of the body x axis
+        theta = math.atan2(R[2, 0], R[0, 0])  # nose-up pitch of the body x axis
         return {"u": float(self.v_base[0]), "w": float(-self.v_base[2]),
                 "q": float(-self.v_base[4]), "theta": theta,
                 "x": float(self.q_base[0]), "z": float(self.q_base[2])}

@@ -3,7 +3,8 @@
 Saved trajectory format (``.npz``, read by ``insectdyn view --result FILE``)
 ---------------------------------------------------------------------------
 ``format``
-    ``"insectdyn-trajectory-v1"`` (0-d string array).
+    ``"insectdyn-trajectory-v1"`` (0-d string array); a file without it that has ``t`` and ``q``
+    (e.g. ``Trajectory.save``) is read too.
 ``t`` (N,)
     times, s, strictly increasing.
 ``q`` (N, nq)
@@ -11,6 +12,9 @@ Saved trajectory format (``.npz``, read by ``insectdyn view --result FILE``)
     (rad), in the order of the model's joints.
 ``urdf`` (optional, 0-d string)
     the URDF that ``q`` refers to; ``insectdyn view`` uses it unless ``--urdf`` is given.
+``wrenches`` (optional, (N, njoints, 6))
+    external wrenches (f, τ) in joint-local frames, as ``insectdyn.simulate`` records them; shown
+    as force arrows when there are no per-frame layers.
 per-frame layers (optional)
     ``wing_panels.<w>`` (S, 4, 3) panel corners in G (m) and ``wing_pressure.<w>`` (S,)
     pressure difference (Pa) of wing ``w`` = 0, 1, ...; ``body_panels.<b>`` / ``body_pressure.<b>``
@@ -19,7 +23,8 @@ per-frame layers (optional)
     the concatenation over frames of that frame's rows, with ``<name>.offsets`` (N + 1,) so that
     frame k holds rows ``offsets[k]:offsets[k + 1]`` (counts may change, e.g. a growing wake).
 
-A ``.json`` file holds the same content as ``{"format", "t", "q", "urdf"?, "aero_frames"?}``,
+A ``.json`` file holds the same content as ``{"format", "t", "q", "urdf"?, "wrenches"?,
+"aero_frames"?}``,
 ``aero_frames`` being one dict per time with the keys above as nested lists (per-wing keys as
 lists over wings); the object may also sit under a top-level ``"trajectory"`` key, as in a
 result's ``to_dict()``.
@@ -65,6 +70,7 @@ class FlightRecording:
     q: np.ndarray
     aero_frames: list[dict] | None = None
     urdf: str | None = None
+    wrenches: np.ndarray | None = None  # (N, njoints, 6) joint-local, as in simulate's output
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -88,6 +94,13 @@ class FlightRecording:
                     f"got {len(self.aero_frames)}"
                 )
             self.aero_frames = [_clean_frame(f) for f in self.aero_frames]
+        if self.wrenches is not None:
+            self.wrenches = np.asarray(self.wrenches, dtype=float)
+            if self.wrenches.ndim != 3 or self.wrenches.shape[::2] != (self.t.size, 6):
+                raise ParameterError(
+                    f"wrenches: expected shape (len(t)={self.t.size}, njoints, 6), "
+                    f"got {self.wrenches.shape}"
+                )
 
 
 def _clean_frame(frame: dict) -> dict:
@@ -140,7 +153,7 @@ def as_recording(obj: Any) -> FlightRecording:
             "result_or_trajectory: expected an object with 't' (N,) and 'q' (N, nq) "
             f"(optionally 'aero_frames'), got {type(obj).__name__}"
         )
-    return FlightRecording(get("t"), get("q"), get("aero_frames"), get("urdf"))
+    return FlightRecording(get("t"), get("q"), get("aero_frames"), get("urdf"), get("wrenches"))
 
 
 # ----------------------------------------------------------------------------- files
@@ -152,6 +165,8 @@ def save_recording(path: str | Path, rec: FlightRecording) -> Path:
     arrays: dict[str, np.ndarray] = {"format": np.array(FORMAT), "t": rec.t, "q": rec.q}
     if rec.urdf:
         arrays["urdf"] = np.array(str(rec.urdf))
+    if rec.wrenches is not None:
+        arrays["wrenches"] = rec.wrenches
     for name, per_frame in _layer_columns(rec.aero_frames or []).items():
         counts = [len(a) for a in per_frame]
         arrays[name] = np.concatenate(per_frame, axis=0)
@@ -206,17 +221,20 @@ def _load_npz(path: Path) -> FlightRecording:
     with np.load(path, allow_pickle=False) as data:
         files = set(data.files)
         fmt = str(data["format"]) if "format" in files else None
-        if fmt != FORMAT:
-            raise ParameterError(f"result: '{path}' is not an {FORMAT} file (format={fmt!r})")
+        if fmt not in (FORMAT, None) or not {"t", "q"} <= files:
+            raise ParameterError(
+                f"result: '{path}' is not a trajectory (needs 't' and 'q'; format={fmt!r})"
+            )
         t, q = data["t"], data["q"]
         urdf = str(data["urdf"]) if "urdf" in files else None
+        wrenches = data["wrenches"] if "wrenches" in files else None
         columns = {
             name: (data[name], data[f"{name}.offsets"])
             for name in files
             if f"{name}.offsets" in files
         }
     frames = _frames_from_columns(columns, len(t)) if columns else None
-    return FlightRecording(t, q, frames, urdf)
+    return FlightRecording(t, q, frames, urdf, wrenches)
 
 
 def _frames_from_columns(columns: dict[str, tuple[np.ndarray, np.ndarray]], n: int) -> list[dict]:
@@ -249,7 +267,9 @@ def _load_json(path: Path) -> FlightRecording:
     doc = doc.get("trajectory", doc) if isinstance(doc, dict) else doc
     if not isinstance(doc, dict) or "t" not in doc or "q" not in doc:
         raise ParameterError(f"result: '{path}' has no 't' and 'q'")
-    return FlightRecording(doc["t"], doc["q"], doc.get("aero_frames"), doc.get("urdf"))
+    return FlightRecording(
+        doc["t"], doc["q"], doc.get("aero_frames"), doc.get("urdf"), doc.get("wrenches")
+    )
 
 
 # ----------------------------------------------------------------------------- scene and page
@@ -263,9 +283,21 @@ def record_scene(model: Any, rec: FlightRecording, options: Any = None):
     from insectdyn.viz.meshcat_scene import build_scene, recording_visualizer
 
     vis, recorder = recording_visualizer()
-    anim, summary = build_scene(vis, model, rec.t, rec.q, rec.aero_frames, options)
+    anim, summary = build_scene(vis, model, rec.t, rec.q, scene_frames(model, rec), options)
     vis.set_animation(anim, play=True, repetitions=float("inf"))
     return recorder.commands, summary
+
+
+def scene_frames(model: Any, rec: FlightRecording) -> list[dict] | None:
+    """The recording's aerodynamic layers; without them, force arrows from its wrenches."""
+    if rec.aero_frames is not None:
+        return rec.aero_frames
+    if rec.wrenches is None or not np.any(rec.wrenches[:, :, :3]):
+        return None
+    from insectdyn.viz.meshcat_scene import force_arrows_from_wrenches
+
+    arrows = force_arrows_from_wrenches(model.pin_model, rec.q, rec.wrenches)
+    return [{"force_arrows": a} if len(a) else {} for a in arrows]
 
 
 def static_html(commands: Sequence[Any], title: str = "insectdyn") -> str:

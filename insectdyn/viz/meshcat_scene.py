@@ -122,7 +122,7 @@ class SceneSummary:
 
     frame_indices: np.ndarray
     duration: float  # playback seconds of one loop
-    center_G: np.ndarray
+    center_g: np.ndarray  # scene centre in G, m
     radius: float
     pressure_limit: float | None
     circulation_limit: float | None
@@ -209,6 +209,35 @@ def frame_subset(n_times: int, max_frames: int) -> np.ndarray:
     if n_times <= max_frames:
         return np.arange(n_times)
     return np.unique(np.round(np.linspace(0, n_times - 1, max_frames)).astype(int))
+
+
+def force_arrows_from_wrenches(
+    pin_model: Any, q: np.ndarray, wrenches: np.ndarray, min_force: float = 0.0
+) -> list[np.ndarray]:
+    """Per time, force arrows (K, 2, 3) in G from joint-local wrenches (N, njoints, 6).
+
+    Pinocchio's external wrenches ``(f, τ)`` act at each joint origin in its local frame. The
+    arrow is placed on the line of action, at its point nearest the joint origin,
+    r = f × τ / |f|² (Featherstone 2008, §2.8: a force's line is the set of r with r × f = τ
+    minus a component along f). Joints whose |f| is not above ``min_force`` get no arrow.
+    """
+    import pinocchio as pin
+
+    data = pin_model.createData()
+    out = []
+    for qk, wk in zip(np.asarray(q, float), np.asarray(wrenches, float), strict=True):
+        pin.forwardKinematics(pin_model, data, qk)
+        f, tau = wk[:, :3], wk[:, 3:]
+        f2 = np.einsum("ij,ij->i", f, f)
+        rows = np.flatnonzero(f2 > min_force**2)
+        r_local = np.cross(f[rows], tau[rows]) / f2[rows, None]
+        arrows = np.empty((rows.size, 2, 3))
+        for a, (i, r) in enumerate(zip(rows, r_local, strict=True)):
+            M = data.oMi[int(i)]
+            arrows[a, 0] = M.act(r)
+            arrows[a, 1] = M.rotation @ f[i]
+        out.append(arrows)
+    return out
 
 
 # ----------------------------------------------------------------------------- the moth
@@ -453,10 +482,9 @@ def build_animation(
     frame's own interval and at the end, so that every clip has the same duration and all
     clips loop in step.
     """
+    import pinocchio as pin
     from meshcat.animation import Animation, AnimationClip, AnimationTrack
     from meshcat.path import Path
-
-    import pinocchio as pin
 
     anim = Animation(default_framerate=1)
     t = [float(x) for x in times]
@@ -611,7 +639,7 @@ def build_scene(
     summary = SceneSummary(
         frame_indices=idx,
         duration=float(playback[-1]),
-        center_G=center,
+        center_g=center,
         radius=radius,
         pressure_limit=limits["pressure"],
         circulation_limit=limits["circulation"],

@@ -143,30 +143,28 @@ def start_server(
     ]
     if not search:
         args.append("--no-search")
-    log = tempfile.TemporaryFile()
-    proc = subprocess.Popen(
-        args,
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.PIPE,
-        stderr=log,
-        start_new_session=True,  # own process group: Ctrl-C reaches us, we stop it
-    )
-    try:
-        urls = _read_urls(proc, timeout)
-    except BaseException:
-        _terminate_group(proc)
-        log.seek(0)
-        detail = log.read().decode(errors="replace").strip().splitlines()
-        log.close()
-        if proc.returncode == EXIT_PORT_IN_USE:
-            raise PortInUseError(
-                f"port: {web_port} is in use on {HOST} (pick another --port, or omit it to "
-                "take the next free one)"
+    with tempfile.TemporaryFile() as log:  # the child's stderr, read only on failure
+        proc = subprocess.Popen(
+            args,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=log,
+            start_new_session=True,  # own process group: Ctrl-C reaches us, we stop it
+        )
+        try:
+            urls = _read_urls(proc, timeout)
+        except BaseException:
+            _terminate_group(proc)
+            log.seek(0)
+            detail = log.read().decode(errors="replace").strip().splitlines()
+            if proc.returncode == EXIT_PORT_IN_USE:
+                raise PortInUseError(
+                    f"port: {web_port} is in use on {HOST} (pick another --port, or omit it "
+                    "to take the next free one)"
+                ) from None
+            raise ServerError(
+                "meshcat server failed to start" + (f": {detail[-1]}" if detail else "")
             ) from None
-        raise ServerError(
-            "meshcat server failed to start" + (f": {detail[-1]}" if detail else "")
-        ) from None
-    log.close()
     server = MeshcatServer(proc, urls["zmq_url"], urls["web_url"], int(urls["web_port"]))
     atexit.register(server.stop)
     return server

@@ -97,22 +97,27 @@ def _positive(name: str, text: str, kind: type) -> Any:
 
 
 def simulated_wingbeat(model: Any, speed: float, aero: str) -> Any:
-    """Trim at ``speed`` and simulate one wingbeat with the aerodynamic layers recorded.
+    """Trim at ``speed`` and simulate one wingbeat from the trimmed state with ``aero``.
 
-    Written against the planned API ``insectdyn.trim(model, speed=, aero=)`` and
-    ``insectdyn.simulate(model, trim, n_cycles=, aero=, record_aero=True)`` returning an object
-    with ``t``, ``q`` and ``aero_frames``.
+    The trim is the CasADi periodic one, which takes the quasi-steady model; the wingbeat is then
+    flown with the chosen model. The result's ``wrenches`` give the force arrows, and its
+    ``aero_frames`` (when the model records them) the pressure and wake layers.
     """
     import insectdyn
+    from insectdyn.errors import ConvergenceError
 
     trim = getattr(insectdyn, "trim", None)
-    simulate = getattr(insectdyn, "simulate", None)
-    if trim is None or simulate is None:
-        raise ParameterError(
-            "speed/aero: this insectdyn has no trim/simulate yet; show a saved run with --result"
+    if trim is None:  # before the top-level export exists
+        from insectdyn.flight.trim import trim
+    trimmed = trim(model, speed, aero="qs")
+    if not trimmed.converged:
+        raise ConvergenceError(
+            f"trim at {speed:g} m/s did not converge (residual {trimmed.residual:.3g})"
         )
-    trimmed = trim(model, speed=speed, aero=aero)
-    return simulate(model, trimmed, n_cycles=1, aero=aero, record_aero=True)
+    try:
+        return insectdyn.simulate(model, trimmed.kinematics, aero=aero, x0=trimmed.x0)
+    except ImportError as exc:
+        raise ParameterError(f"aero: '{aero}' is not available in this build ({exc})") from exc
 
 
 def _load_model(urdf: str | None, rec: Any) -> Any:

@@ -198,7 +198,7 @@ def test_camera_aims_at_the_scene(uvlm_page):
     shift = next(c for c in commands
                  if c["type"] == "set_transform" and c["path"] == "/meshcat/insectdyn")
     T = np.array(shift["matrix"]).reshape(4, 4).T  # column-major
-    np.testing.assert_allclose(T[:3, 3], -summary.center_G, atol=1e-12)
+    np.testing.assert_allclose(T[:3, 3], -summary.center_g, atol=1e-12)
 
 
 def test_frame_subset_keeps_ends_and_limit():

@@ -1,0 +1,963 @@
+"""Extended unsteady vortex-lattice method (UVLM) for thin flapping wings.
+
+Paper section 2.2.2: the wings are thin lifting surfaces of vortex rings (the doublet sheet of
+the panel method with coincident upper and lower surfaces), their circulation fixed by the
+no-penetration condition at the collocation points and the Kutta condition at the trailing edge;
+the wakes are vortex-ring sheets with a growing viscous core (Nguyen et al. 2016); an optional
+leading-edge suction analogy (Polhamus 1966) models the leading-edge vortex.  The method follows
+Katz & Plotkin, *Low-Speed Aerodynamics*, 2nd ed. (2001), sec. 13.12 (K&P below).
+
+Time marching (in the inertial frame), one call of :meth:`UVLMSolver.step` per time level
+``t_n`` with ``dt = t_n - t_{n-1}``:
+
+1. convect every wake vertex over ``dt`` with the velocity of the previous time level
+   (explicit Euler, first order in ``dt``; K&P eq. 13.40): free wake -- freestream plus the
+   velocity induced by all wings and wakes (and their mirror images); prescribed wake --
+   freestream plus a uniform ``prescribed_wake_velocity``;
+2. move the lattices rigidly to their poses at ``t_n``;
+3. shed: a new wake-ring row is created between the trailing-edge ring's trailing leg (at
+   ``t_n``) and its previous, convected position, with the circulation of the trailing-edge
+   ring at ``t_{n-1}`` (Kutta condition, K&P sec. 13.12 step 3);
+4. solve ``A Gamma = -(V_inf + u_wake - v_panel) . n`` at the collocation points.  A lattice's
+   own influence matrix is invariant under rigid motion, so for one lattice without symmetry it
+   is LU-factorised once and reused; with several lattices or the symmetry image the full
+   matrix (own blocks cached, cross and image blocks rebuilt) is solved directly;
+5. loads from the unsteady Bernoulli equation (K&P eq. 13.37), optional leading-edge suction
+   analogy, see :func:`_panel_loads`.
+
+Vortex cores (Squire 1965; Lamb--Oseen): a wake leg of age ``t_a`` has core radius
+``rc^2 = r0^2 + 4 a_L delta nu t_a`` with ``a_L = 1.25643`` (the Lamb--Oseen radius of maximum
+swirl), ``delta = 1 + a_1 |Gamma| / nu`` Squire's eddy-viscosity factor, ``a_1`` of order 1e-4
+(Squire 1965, Aero. Quart. 16:302; Bhagwat & Leishman 2002, J. Am. Helicopter Soc. 47:57,
+measured 6.5e-5...2e-4; Ptera Software uses 1e-4).  ``r0`` is a fraction of the lattice's mean
+panel chord.  Bound rings carry a core of ``bound_core_fraction`` (a guard against 0/0 only) for
+the influence matrix and the loads, and the wake's initial core ``r0`` when the velocity is
+evaluated at wake vertices, so that wake vertices approaching a wing see a regular field.
+
+Shedding rule (a time step that is much too long or too short for the lattice):
+``q = max over trailing-edge points of |dx_TE - V_inf dt| / c_p`` with ``c_p`` the mean panel
+chord (area / (span nc)) must not exceed ``max_shed_ratio`` (default 10) in any step -- beyond it
+one shed ring spans many panel chords and the near wake is under-resolved -- and its maximum
+over a run (:func:`run_prescribed`) must be at least ``min_shed_ratio`` (default 0.02) -- below
+it 50 or more wake rows are shed per panel chord, cost grows with no gain in accuracy and the
+run has essentially no relative motion.  (Instantaneously small values, e.g. at a stroke reversal
+in hover, are legitimate, hence the run-level lower bound.)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from insectdyn.aero import kernels
+from insectdyn.aero.lattice import Lattice
+from insectdyn.errors import ConvergenceError, ParameterError
+
+__all__ = [
+    "CycleMean",
+    "Pose",
+    "UVLMLoads",
+    "UVLMOptions",
+    "UVLMResult",
+    "UVLMSolver",
+    "cycle_mean",
+    "run_prescribed",
+    "steady_solve",
+]
+
+#: (R local->inertial (3,3), origin p (3,), angular velocity omega (3,), origin velocity v (3,)),
+#: all in the inertial frame.
+Pose = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+_SOLVE_RESIDUAL_TOL = 1e-8
+_ROTATION_TOL = 1e-8
+
+
+# ============================================================================== options
+@dataclass
+class UVLMOptions:
+    """Options of the UVLM (SI units).
+
+    Attributes:
+        rho: air density (kg/m^3), > 0.
+        nu: kinematic viscosity (m^2/s) for the core growth, > 0.
+        free_wake: True: wake vertices move with the local flow; False: with
+            ``freestream + prescribed_wake_velocity`` only.
+        prescribed_wake_velocity: uniform extra wake velocity (m/s, inertial) used when
+            ``free_wake`` is False (e.g. a momentum-theory downwash in hover).
+        wake_core_fraction: initial wake core radius r0 / mean panel chord, in (0, 1].
+        bound_core_fraction: bound-ring core / mean panel chord, in (0, wake_core_fraction];
+            a numerical guard only (its effect on the influence matrix is < 1e-10).
+        lamb_oseen_a: a_L of the Lamb--Oseen core growth r_c^2 = r0^2 + 4 a_L delta nu t.
+        squire_a1: Squire's coefficient a_1 in delta = 1 + a_1 |Gamma| / nu, in [0, 1e-2].
+        lev_suction: add the leading-edge suction analogy force (see :func:`_panel_loads`).
+        wake_max_age: drop wake rings older than this (s); None keeps the whole wake.  The
+            far-wake treatment: with it the cost per step stays flat.
+        min_shed_ratio, max_shed_ratio: allowed range of the trailing-edge displacement per
+            step in mean panel chords (module docstring).
+        max_induced_speed_ratio: a wake vertex faster than this times the fastest panel speed
+            relative to the air is a blow-up (ConvergenceError).
+    """
+
+    rho: float = 1.225
+    nu: float = 1.5e-5
+    free_wake: bool = True
+    prescribed_wake_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    wake_core_fraction: float = 0.1
+    bound_core_fraction: float = 1e-6
+    lamb_oseen_a: float = 1.25643
+    squire_a1: float = 1e-4
+    lev_suction: bool = False
+    wake_max_age: float | None = None
+    min_shed_ratio: float = 0.02
+    max_shed_ratio: float = 10.0
+    max_induced_speed_ratio: float = 1e3
+
+    def __post_init__(self) -> None:
+        def positive(name: str, upper: float = math.inf, allow_equal_upper: bool = True) -> None:
+            v = getattr(self, name)
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            ok = ok and v > 0 and (v <= upper if allow_equal_upper else v < upper)
+            if not ok:
+                raise ParameterError(f"UVLMOptions.{name} must be in (0, {upper}], got {v!r}")
+
+        positive("rho")
+        positive("nu")
+        positive("wake_core_fraction", 1.0)
+        positive("bound_core_fraction", float(self.wake_core_fraction))
+        positive("lamb_oseen_a")
+        positive("min_shed_ratio")
+        positive("max_shed_ratio")
+        if self.min_shed_ratio >= self.max_shed_ratio:
+            raise ParameterError(
+                f"UVLMOptions.min_shed_ratio ({self.min_shed_ratio}) must be < max_shed_ratio "
+                f"({self.max_shed_ratio})"
+            )
+        v = self.squire_a1
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= 1e-2):
+            raise ParameterError(f"UVLMOptions.squire_a1 must be in [0, 0.01], got {v!r}")
+        v = self.max_induced_speed_ratio
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 1.0):
+            raise ParameterError(
+                f"UVLMOptions.max_induced_speed_ratio must be in (1, inf), got {v!r}"
+            )
+        if self.wake_max_age is not None:
+            v = self.wake_max_age
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(
+                    f"UVLMOptions.wake_max_age must be None or in (0, inf) s, got {v!r}"
+                )
+        w = np.asarray(self.prescribed_wake_velocity, dtype=np.float64)
+        if w.shape != (3,) or not np.all(np.isfinite(w)):
+            raise ParameterError(
+                "UVLMOptions.prescribed_wake_velocity must be 3 finite numbers (m/s), got "
+                f"{self.prescribed_wake_velocity!r}"
+            )
+        for name in ("free_wake", "lev_suction"):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(f"UVLMOptions.{name} must be True or False")
+
+
+# ============================================================================== results
+@dataclass
+class UVLMLoads:
+    """Aerodynamic loads at one time level (inertial frame, SI).
+
+    Attributes:
+        t: time (s).
+        force: (n_lattices, 3) force on each lattice (N).
+        moment: (n_lattices, 3) moment about each lattice's origin p (N m).
+        force_total: (3,) sum of the forces.
+        moment_total: (3,) total moment about the inertial origin.
+        pressure_jump: per lattice (nc, ns) pressure difference lower minus upper (Pa); "upper"
+            is the +normal side.
+        circulation: per lattice (nc, ns) ring circulations (m^2/s).
+    """
+
+    t: float
+    force: np.ndarray
+    moment: np.ndarray
+    force_total: np.ndarray
+    moment_total: np.ndarray
+    pressure_jump: list[np.ndarray]
+    circulation: list[np.ndarray]
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return {
+            "t": float(self.t),
+            "force": self.force.tolist(),
+            "moment": self.moment.tolist(),
+            "force_total": self.force_total.tolist(),
+            "moment_total": self.moment_total.tolist(),
+            "pressure_jump": [p.tolist() for p in self.pressure_jump],
+            "circulation": [g.tolist() for g in self.circulation],
+        }
+
+
+@dataclass
+class UVLMResult:
+    """Time history of a prescribed-motion run.
+
+    Attributes:
+        t: (n,) times.
+        force, moment: (n, n_lattices, 3) per lattice (moment about the lattice origin).
+        force_total, moment_total: (n, 3) (moment about the inertial origin).
+        circulation: (n, n_lattices, nc, ns) when all lattices have the same grid, otherwise a
+            list of (n, nc_k, ns_k) arrays.
+        wake_segments: (M, 2, 3) final wake segments (inertial), ``wake_circulation`` (M,).
+    """
+
+    t: np.ndarray
+    force: np.ndarray
+    moment: np.ndarray
+    force_total: np.ndarray
+    moment_total: np.ndarray
+    circulation: np.ndarray | list[np.ndarray]
+    wake_segments: np.ndarray
+    wake_circulation: np.ndarray
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (round trip with :meth:`from_dict`)."""
+        circ = self.circulation
+        return {
+            "t": self.t.tolist(),
+            "force": self.force.tolist(),
+            "moment": self.moment.tolist(),
+            "force_total": self.force_total.tolist(),
+            "moment_total": self.moment_total.tolist(),
+            "circulation": circ.tolist() if isinstance(circ, np.ndarray)
+            else [c.tolist() for c in circ],
+            "circulation_is_list": not isinstance(circ, np.ndarray),
+            "wake_segments": self.wake_segments.tolist(),
+            "wake_circulation": self.wake_circulation.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> UVLMResult:
+        """Inverse of :meth:`to_dict`."""
+        circ = d["circulation"]
+        circ = [np.asarray(c) for c in circ] if d.get("circulation_is_list") else np.asarray(circ)
+        return cls(
+            t=np.asarray(d["t"], dtype=float), force=np.asarray(d["force"], dtype=float),
+            moment=np.asarray(d["moment"], dtype=float),
+            force_total=np.asarray(d["force_total"], dtype=float),
+            moment_total=np.asarray(d["moment_total"], dtype=float), circulation=circ,
+            wake_segments=np.asarray(d["wake_segments"], dtype=float).reshape(-1, 2, 3),
+            wake_circulation=np.asarray(d["wake_circulation"], dtype=float),
+        )
+
+
+@dataclass
+class CycleMean:
+    """Average over one period: per lattice force/moment (n_lattices, 3) and totals (3,)."""
+
+    force: np.ndarray
+    moment: np.ndarray
+    force_total: np.ndarray
+    moment_total: np.ndarray
+    t_start: float
+    t_end: float
+    n_samples: int
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        d = asdict(self)
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in d.items()}
+
+
+def cycle_mean(result: UVLMResult, period: float) -> CycleMean:
+    """Average of the loads over the last full ``period`` of ``result``.
+
+    With an integer number N of (uniform) steps per period this is the mean of the last N
+    samples -- the exact mean of the periodic trigonometric interpolant; otherwise the trapezoid
+    rule on [t_end - period, t_end] with linear interpolation at the window start.
+    """
+    t = np.asarray(result.t, dtype=float)
+    if not (math.isfinite(period) and period > 0):
+        raise ParameterError(f"period must be > 0 (s), got {period!r}")
+    if t.size < 2 or t[-1] - t[0] < period * (1 - 1e-9):
+        raise ParameterError(
+            f"period: the run covers {t[-1] - t[0] if t.size else 0:.6g} s, shorter than one "
+            f"period ({period:.6g} s)"
+        )
+    dt = t[1] - t[0]
+    n_per = period / dt
+    series = (result.force, result.moment, result.force_total, result.moment_total)
+    if abs(n_per - round(n_per)) < 1e-6 and np.allclose(np.diff(t), dt, rtol=1e-6):
+        n = int(round(n_per))
+        means = [np.mean(s[-n:], axis=0) for s in series]
+        return CycleMean(*means, t_start=float(t[-n]), t_end=float(t[-1]), n_samples=n)
+    t0 = t[-1] - period
+    k = int(np.searchsorted(t, t0))
+    tt = np.concatenate([[t0], t[k:]])
+    means = []
+    for s in series:
+        w = (t0 - t[k - 1]) / (t[k] - t[k - 1]) if k > 0 else 0.0
+        s0 = s[k - 1] + w * (s[k] - s[k - 1]) if k > 0 else s[0]
+        ss = np.concatenate([s0[None], s[k:]])
+        means.append(np.trapezoid(ss, tt, axis=0) / period)
+    return CycleMean(*means, t_start=float(t0), t_end=float(t[-1]), n_samples=len(tt))
+
+
+# ============================================================================== geometry state
+class _Surface:
+    """Per-lattice precomputed local geometry, current inertial geometry and wake storage."""
+
+    def __init__(self, lattice: Lattice, options: UVLMOptions):
+        lat = lattice
+        self.lattice = lat
+        self.nc, self.ns = lat.nc, lat.ns
+        self.n = lat.n_panels
+        self.sign = float(lat.orientation)
+        c = lat.corners
+        a, b, d, e = c[:-1, :-1], c[:-1, 1:], c[1:, :-1], c[1:, 1:]
+        chord_vec = 0.5 * ((d + e) - (a + b))  # leading -> trailing edge
+        span_vec = 0.5 * ((b + e) - (a + d))  # j increasing
+        dc = np.linalg.norm(chord_vec, axis=-1)
+        db = np.linalg.norm(span_vec, axis=-1)
+        flat = lambda x: np.ascontiguousarray(x.reshape(self.n, -1))  # noqa: E731
+        self.loc_colloc = flat(lat.collocation)
+        self.loc_normals = flat(lat.normals)
+        self.loc_tau_i = flat(chord_vec / dc[..., None])
+        self.loc_tau_j = flat(span_vec / db[..., None])
+        rv = lat.ring_vertices
+        self.loc_bound_mid = flat(0.5 * (rv[:-1, :-1] + rv[:-1, 1:]))  # bound-vortex midpoints
+        self.loc_rings = np.ascontiguousarray(rv)
+        self.dc = dc.ravel()
+        self.db = db.ravel()
+        self.area = lat.areas.ravel().copy()
+        le_len = np.linalg.norm(c[0, 1:] - c[0, :-1], axis=-1)
+        # Polhamus/Lamar suction per strip: pi/16 rho Gamma_0^2 l_LE^2 / S_0 (see _panel_loads).
+        self.lev_coeff = np.pi / 16.0 * le_len**2 / lat.areas[0]
+        cp = lat.mean_panel_chord
+        self.core0_sq = (options.wake_core_fraction * cp) ** 2
+        self.bound_core_sq = (options.bound_core_fraction * cp) ** 2
+        self.panel_chord = cp
+        # Own influence matrix in local coordinates (invariant under rigid motion).
+        self.a_own = kernels.ring_influence_matrix(
+            self.loc_colloc, self.loc_normals, self.loc_rings, self.sign, self.bound_core_sq,
+            False,
+        )
+        # Wake storage, newest row first: vertex rows (cap+1, ns+1, 3), rings (cap, ns).
+        cap = 64
+        self.wake_verts = np.zeros((cap + 1, self.ns + 1, 3))
+        self.wake_gamma = np.zeros((cap, self.ns))
+        self.wake_birth = np.zeros(cap + 1)
+        self.n_rows = 0
+        self.has_wake = False
+        self.gamma = np.zeros((self.nc, self.ns))
+        self.gamma_prev = np.zeros((self.nc, self.ns))
+        self.pressure_jump = np.zeros((self.nc, self.ns))
+
+    # --------------------------------------------------------------- pose
+    def place(self, pose: Pose) -> None:
+        """Inertial geometry at ``pose`` (R, p, omega, v)."""
+        R, p, omega, v = pose
+        self.R, self.p, self.omega, self.v = R, p, omega, v
+        self.colloc = self.loc_colloc @ R.T + p
+        self.normals = self.loc_normals @ R.T
+        self.tau_i = self.loc_tau_i @ R.T
+        self.tau_j = self.loc_tau_j @ R.T
+        self.bound_mid = self.loc_bound_mid @ R.T + p
+        self.rings = np.ascontiguousarray(self.loc_rings @ R.T + p)
+        self.v_colloc = v + np.cross(omega, self.colloc - p)
+
+    def te_points(self, R: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Shedding line (the trailing-edge ring row's trailing leg) at pose (R, p)."""
+        return self.loc_rings[-1] @ R.T + p
+
+    # --------------------------------------------------------------- wake
+    def _grow(self) -> None:
+        cap = self.wake_gamma.shape[0] * 2
+        verts = np.zeros((cap + 1, self.ns + 1, 3))
+        gam = np.zeros((cap, self.ns))
+        birth = np.zeros(cap + 1)
+        r = self.n_rows
+        verts[: r + 1] = self.wake_verts[: r + 1]
+        gam[:r] = self.wake_gamma[:r]
+        birth[: r + 1] = self.wake_birth[: r + 1]
+        self.wake_verts, self.wake_gamma, self.wake_birth = verts, gam, birth
+
+    def shed(self, t: float) -> None:
+        """New wake row at the shedding line with the previous trailing-edge circulation."""
+        if self.has_wake:
+            if self.n_rows + 1 >= self.wake_gamma.shape[0]:
+                self._grow()
+            r = self.n_rows
+            self.wake_verts[1 : r + 2] = self.wake_verts[: r + 1].copy()
+            self.wake_gamma[1 : r + 1] = self.wake_gamma[:r].copy()
+            self.wake_birth[1 : r + 2] = self.wake_birth[: r + 1].copy()
+            self.wake_gamma[0] = self.gamma_prev[-1]
+            self.n_rows = r + 1
+        self.wake_verts[0] = self.rings[-1]
+        self.wake_birth[0] = t
+        self.has_wake = True
+
+    def truncate(self, t: float, max_age: float | None) -> None:
+        """Drop rings whose downstream (older) row is older than ``max_age``."""
+        if max_age is None or self.n_rows == 0:
+            return
+        ages = t - self.wake_birth[1 : self.n_rows + 1]
+        keep = int(np.count_nonzero(ages <= max_age * (1.0 + 1e-9)))
+        self.n_rows = keep
+
+    def wake_vertex_rows(self) -> np.ndarray:
+        """Current wake vertices (n_rows+1, ns+1, 3) (a view)."""
+        return self.wake_verts[: self.n_rows + 1]
+
+
+def _pack(surfaces: Sequence[_Surface], which: str, t: float, options: UVLMOptions,
+          symmetry: bool, convect: bool = False) -> np.ndarray:
+    """Structure-of-arrays segment block of all bound sheets or all wakes (plus images)."""
+    growth = 4.0 * options.lamb_oseen_a * options.nu
+    squire = options.squire_a1 / options.nu
+    sizes = []
+    for s in surfaces:
+        rows = s.nc if which == "bound" else s.n_rows
+        sizes.append(kernels.sheet_segment_count(rows, s.ns) if rows > 0 else 0)
+    total = sum(sizes) * (2 if symmetry else 1)
+    out = np.empty((kernels.SOA_ROWS, total))
+    k = 0
+    for mirror in (False, True) if symmetry else (False,):
+        for s, size in zip(surfaces, sizes):
+            if size == 0:
+                continue
+            if which == "bound":
+                core = s.core0_sq if convect else s.bound_core_sq
+                k = kernels.pack_sheet_segments(
+                    s.rings, s.gamma, s.sign, np.zeros(s.nc + 1), core, 0.0, 0.0, out, k, mirror
+                )
+            else:
+                ages = t - s.wake_birth[: s.n_rows + 1]
+                k = kernels.pack_sheet_segments(
+                    s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows], s.sign, ages,
+                    s.core0_sq, growth, squire, out, k, mirror,
+                )
+    return out
+
+
+def _velocity(points: np.ndarray, soa: np.ndarray) -> np.ndarray:
+    if soa.shape[1] == 0 or points.shape[0] == 0:
+        return np.zeros((points.shape[0], 3))
+    return kernels.induced_velocity_soa(np.ascontiguousarray(points), soa, 0.0)
+
+
+# ============================================================================== loads
+def _panel_loads(
+    s: _Surface, q: np.ndarray, dgamma_dt: np.ndarray, options: UVLMOptions
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pressure jump (nc, ns), force (3,), moment about the lattice origin (3,).
+
+    Unsteady Bernoulli for a vortex-ring lattice, K&P eq. 13.37::
+
+        dp_ij = rho [ (Q.tau_i) (G_ij - G_i-1,j)/dc_ij + (Q.tau_j) dG^span_ij/db_ij + dG_ij/dt ]
+
+    with ``Q`` the flow velocity relative to the panel at its collocation point (freestream +
+    velocity induced by wings and wakes - panel velocity), ``tau_i`` the chordwise unit vector
+    toward the trailing edge, ``tau_j`` the spanwise one, ``dc``/``db`` the panel chord and
+    width, ``G_-1,j = 0`` at the leading edge.  The spanwise difference assigns each chordwise
+    bound leg (strength ``G_ij - G_i,j-1``) half to each neighbour, and wholly to the panel at a
+    side edge (zero circulation outside), so that the spanwise term integrates to zero for a
+    uniform spanwise flow.  Force ``dF = dp dS n``; the chordwise (bound-vortex) part acts at
+    the bound-vortex midpoint (1/4 panel), the spanwise and ``dG/dt`` parts at the ring centroid
+    (the collocation point).
+
+    Leading-edge suction analogy (``lev_suction``): for each chordwise strip the leading-edge
+    singularity of thin-airfoil theory, ``gamma ~ C / sqrt(x)``, is estimated from the first
+    ring, whose circulation is the vorticity of the first panel,
+    ``G_0 = int_0^dc C/sqrt(x) dx = 2 C sqrt(dc)``; the suction force per unit leading-edge
+    length is ``pi rho C^2 / 4`` (K&P sec. 5.3; Lamar 1974, NASA TN D-7757).  With
+    ``dc = S_0 / l_LE`` the strip's suction is ``F_s = pi/16 rho G_0^2 l_LE^2 / S_0``.  As in
+    Polhamus' analogy (NASA TN D-3767, 1966) it is rotated to act normal to the wing on the
+    suction side, ``sign(G_0) F_s n_0``, at the bound-vortex midpoint of the first panel, and
+    added to that panel's pressure jump.
+    """
+    rho = options.rho
+    g = s.gamma
+    nc, ns = s.nc, s.ns
+    qi = np.einsum("ij,ij->i", q, s.tau_i).reshape(nc, ns)
+    qj = np.einsum("ij,ij->i", q, s.tau_j).reshape(nc, ns)
+    dg_i = g.copy()
+    dg_i[1:] -= g[:-1]
+    gpad = np.zeros((nc, ns + 2))
+    gpad[:, 1:-1] = g
+    legs = np.diff(gpad, axis=1)  # (nc, ns+1): leg j = G_j - G_{j-1}
+    wl = np.full(ns, 0.5)
+    wr = np.full(ns, 0.5)
+    wl[0] = 1.0
+    wr[-1] = 1.0
+    dg_j = wl * legs[:, :-1] + wr * legs[:, 1:]
+    dc = s.dc.reshape(nc, ns)
+    db = s.db.reshape(nc, ns)
+    p_chord = rho * qi * dg_i / dc
+    p_rest = rho * (qj * dg_j / db + dgamma_dt)
+    p_lev = np.zeros((nc, ns))
+    if options.lev_suction:
+        g0 = g[0]
+        p_lev[0] = np.sign(g0) * rho * s.lev_coeff * g0**2 / s.area[:ns]
+    area = s.area
+    n = s.normals
+    f_chord = ((p_chord + p_lev).ravel() * area)[:, None] * n
+    f_rest = (p_rest.ravel() * area)[:, None] * n
+    force = f_chord.sum(axis=0) + f_rest.sum(axis=0)
+    moment = np.cross(s.bound_mid - s.p, f_chord).sum(axis=0)
+    moment += np.cross(s.colloc - s.p, f_rest).sum(axis=0)
+    return p_chord + p_rest + p_lev, force, moment
+
+
+# ============================================================================== validation
+def _as_pose(pose, k: int, step: int, t: float) -> Pose:
+    where = f"step {step} (t = {t:.6g} s): poses[{k}]"
+    try:
+        R, p, omega, v = pose
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{where} must be a tuple (R, p, omega, v)") from exc
+    out = []
+    for name, val, shape in (("R", R, (3, 3)), ("p", p, (3,)), ("omega", omega, (3,)),
+                             ("v", v, (3,))):
+        a = np.asarray(val, dtype=np.float64)
+        if a.shape != shape:
+            raise ParameterError(f"{where}.{name} must have shape {shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ParameterError(f"{where}.{name} is not finite: {a.tolist()}")
+        out.append(np.ascontiguousarray(a))
+    R = out[0]
+    err = np.abs(R.T @ R - np.eye(3)).max()
+    if err > _ROTATION_TOL or np.linalg.det(R) <= 0:
+        raise ParameterError(
+            f"{where}.R must be a rotation matrix (|R^T R - I| = {err:.3g}, allowed "
+            f"<= {_ROTATION_TOL}; det > 0)"
+        )
+    return tuple(out)  # type: ignore[return-value]
+
+
+def _as_vector(val, name: str) -> np.ndarray:
+    a = np.asarray(val, dtype=np.float64)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ParameterError(f"{name} must be 3 finite numbers, got {val!r}")
+    return a
+
+
+def _check_lattices(lattices) -> list[Lattice]:
+    if isinstance(lattices, Lattice):
+        lattices = [lattices]
+    lattices = list(lattices)
+    if not lattices or not all(isinstance(x, Lattice) for x in lattices):
+        raise ParameterError("lattices must be a non-empty list of Lattice")
+    return lattices
+
+
+# ============================================================================== solver
+class UVLMSolver:
+    """Stateful UVLM time marching of one or several rigid lattices (module docstring).
+
+    Args:
+        lattices: the lifting surfaces, each in its own local frame.
+        options: :class:`UVLMOptions` (defaults if None).
+        symmetry: add the mirror image in the inertial plane y = 0 of every lattice and wake
+            (a half model; the freestream must then have no y component).
+    """
+
+    def __init__(self, lattices: Sequence[Lattice], options: UVLMOptions | None = None,
+                 symmetry: bool = False):
+        self.lattices = _check_lattices(lattices)
+        self.options = options if options is not None else UVLMOptions()
+        if not isinstance(self.options, UVLMOptions):
+            raise ParameterError("options must be a UVLMOptions")
+        self.symmetry = bool(symmetry)
+        self._surf = [_Surface(lat, self.options) for lat in self.lattices]
+        self._offsets = np.cumsum([0] + [s.n for s in self._surf])
+        self._lu = None
+        if len(self._surf) == 1 and not self.symmetry:
+            self._lu = scipy.linalg.lu_factor(self._surf[0].a_own, check_finite=False)
+        self.n_steps_taken = 0
+        self.time: float | None = None
+        self._freestream_prev = np.zeros(3)
+        self._soa_convect: np.ndarray | None = None
+        self._u_ref = 0.0
+
+    # --------------------------------------------------------------- public helpers
+    @property
+    def pressure_jump(self) -> list[np.ndarray]:
+        """Latest pressure jump per lattice (nc, ns), lower minus upper (Pa)."""
+        return [s.pressure_jump.copy() for s in self._surf]
+
+    @property
+    def circulation(self) -> list[np.ndarray]:
+        """Latest ring circulations per lattice (nc, ns)."""
+        return [s.gamma.copy() for s in self._surf]
+
+    def panel_vertices(self) -> list[np.ndarray]:
+        """Inertial panel corners per lattice, (nc*ns, 4, 3) ordered LE-inner, LE-outer,
+        TE-outer, TE-inner."""
+        out = []
+        for s in self._surf:
+            c = s.lattice.corners
+            if self.time is not None:
+                c = c @ s.R.T + s.p
+            quad = np.stack([c[:-1, :-1], c[:-1, 1:], c[1:, 1:], c[1:, :-1]], axis=2)
+            out.append(quad.reshape(-1, 4, 3))
+        return out
+
+    def wake_segments(self) -> tuple[np.ndarray, np.ndarray]:
+        """Net wake segments of all (real) wakes: ((M, 2, 3), circulation (M,))."""
+        if self.time is None:
+            return np.zeros((0, 2, 3)), np.zeros(0)
+        soa = _pack(self._surf, "wake", self.time, self.options, False)
+        seg = np.stack([soa[0:3].T, soa[3:6].T], axis=1)
+        return np.ascontiguousarray(seg), soa[6] * (4.0 * np.pi)
+
+    def wake_size(self) -> int:
+        """Number of wake rings of all lattices."""
+        return int(sum(s.n_rows * s.ns for s in self._surf))
+
+    # --------------------------------------------------------------- stepping
+    def step(self, t: float, poses: Sequence[Pose], dt: float,
+             freestream: np.ndarray = np.zeros(3)) -> UVLMLoads:  # noqa: B008
+        """Advance to time ``t`` (previous level ``t - dt``) with the lattices at ``poses``.
+
+        ``freestream`` is the air velocity far away (inertial).  Returns the loads at ``t``.
+        """
+        n = self.n_steps_taken
+        t, dt = float(t), float(dt)
+        if not (math.isfinite(t) and math.isfinite(dt) and dt > 0):
+            raise ParameterError(f"step {n}: t and dt must be finite with dt > 0, got {t}, {dt}")
+        if self.time is not None and abs((t - self.time) - dt) > 1e-6 * dt:
+            raise ParameterError(
+                f"step {n}: t - t_previous = {t - self.time:.9g} s must equal dt = {dt:.9g} s"
+            )
+        if len(poses) != len(self._surf):
+            raise ParameterError(
+                f"step {n}: poses must have one entry per lattice ({len(self._surf)}), "
+                f"got {len(poses)}"
+            )
+        vinf = _as_vector(freestream, f"step {n}: freestream")
+        if self.symmetry and abs(vinf[1]) > 1e-12 * max(1.0, float(np.linalg.norm(vinf))):
+            raise ParameterError(
+                f"step {n}: freestream[1] must be 0 with symmetry=True, got {vinf[1]:.6g}"
+            )
+        poses = [_as_pose(ps, k, n, t) for k, ps in enumerate(poses)]
+        self._check_shedding(poses, dt, vinf, n, t)
+        if self.time is not None:
+            self._convect(dt, n, t)
+        for s, pose in zip(self._surf, poses):
+            s.place(pose)
+            s.shed(t)
+            s.truncate(t, self.options.wake_max_age)
+        wake_soa = _pack(self._surf, "wake", t, self.options, self.symmetry)
+        colloc = np.concatenate([s.colloc for s in self._surf])
+        u_wake = _velocity(colloc, wake_soa)
+        self._solve(vinf, u_wake, n, t)
+        bound_soa = _pack(self._surf, "bound", t, self.options, self.symmetry)
+        u_ind = u_wake + _velocity(colloc, bound_soa)
+        loads = self._loads(t, dt, vinf, u_ind)
+        # State for the convection of the next step (velocity field at this time level).
+        self._soa_convect = np.concatenate(
+            [wake_soa, _pack(self._surf, "bound", t, self.options, self.symmetry, convect=True)],
+            axis=1,
+        )
+        self._freestream_prev = vinf
+        self._u_ref = max(
+            float(np.linalg.norm(vinf - s.v_colloc, axis=1).max()) for s in self._surf
+        )
+        for s in self._surf:
+            s.gamma_prev = s.gamma.copy()
+        self.time = t
+        self.n_steps_taken = n + 1
+        return loads
+
+    def _check_shedding(self, poses: list[Pose], dt: float, vinf: np.ndarray, n: int,
+                        t: float) -> None:
+        ratio, k = _shed_ratio(self._surf, poses, dt, vinf,
+                               None if self.time is None else [(s.R, s.p) for s in self._surf])
+        if ratio > self.options.max_shed_ratio:
+            raise ParameterError(
+                f"dt: step {n} (t = {t:.6g} s): the trailing edge of lattice {k} moves "
+                f"{ratio:.3g} mean panel chords relative to the air in one step; allowed "
+                f"[{self.options.min_shed_ratio}, {self.options.max_shed_ratio}] "
+                f"(dt <= {dt * self.options.max_shed_ratio / ratio:.3g} s)"
+            )
+
+    def _convect(self, dt: float, n: int, t: float) -> None:
+        """Move all wake vertices over dt with the velocity of the previous level (Euler)."""
+        surf = [s for s in self._surf if s.has_wake]
+        pts = np.concatenate([s.wake_vertex_rows().reshape(-1, 3) for s in surf])
+        if self.options.free_wake:
+            u = _velocity(pts, self._soa_convect) + self._freestream_prev
+            speed = np.linalg.norm(u, axis=1)
+            limit = self.options.max_induced_speed_ratio * max(self._u_ref, 1e-12)
+            bad = ~np.isfinite(speed) | (speed > limit)
+            if np.any(bad):
+                self._blowup(int(np.argmax(bad)), surf, u, limit, n, t)
+        else:
+            u = self._freestream_prev + np.asarray(self.options.prescribed_wake_velocity)
+            u = np.broadcast_to(u, pts.shape)
+        pts = pts + dt * u
+        k = 0
+        for s in surf:
+            m = (s.n_rows + 1) * (s.ns + 1)
+            s.wake_verts[: s.n_rows + 1] = pts[k : k + m].reshape(s.n_rows + 1, s.ns + 1, 3)
+            k += m
+
+    def _blowup(self, idx: int, surf: list[_Surface], u: np.ndarray, limit: float, n: int,
+                t: float) -> None:
+        k = 0
+        for s in surf:
+            m = (s.n_rows + 1) * (s.ns + 1)
+            if idx < k + m:
+                row, col = divmod(idx - k, s.ns + 1)
+                lat = self._surf.index(s)
+                raise ConvergenceError(
+                    f"step {n} (t = {t:.6g} s): wake blow-up at lattice {lat}, wake vertex row "
+                    f"{row}, column {col}: induced speed {np.linalg.norm(u[idx]):.3g} m/s "
+                    f"(non-finite or above {limit:.3g} m/s = max_induced_speed_ratio x the "
+                    f"fastest panel speed)"
+                )
+            k += m
+
+    def _solve(self, vinf: np.ndarray, u_wake: np.ndarray, n: int, t: float) -> None:
+        rhs = []
+        k = 0
+        for s in self._surf:
+            rel = vinf + u_wake[k : k + s.n] - s.v_colloc
+            rhs.append(-np.einsum("ij,ij->i", rel, s.normals))
+            k += s.n
+        b = np.concatenate(rhs)
+        if self._lu is not None:
+            a = self._surf[0].a_own
+            gam = scipy.linalg.lu_solve(self._lu, b, check_finite=False)
+        else:
+            a = self._full_matrix()
+            gam = scipy.linalg.solve(a, b, check_finite=False)
+        res = np.abs(a @ gam - b).max() / max(np.abs(b).max(), 1e-300)
+        if not (np.all(np.isfinite(gam)) and res <= _SOLVE_RESIDUAL_TOL):
+            raise ConvergenceError(
+                f"step {n} (t = {t:.6g} s): circulation solve failed, relative residual "
+                f"{res:.3g} (allowed {_SOLVE_RESIDUAL_TOL})"
+            )
+        for s, lo in zip(self._surf, self._offsets[:-1]):
+            s.gamma = gam[lo : lo + s.n].reshape(s.nc, s.ns)
+
+    def _full_matrix(self) -> np.ndarray:
+        """Influence matrix of all lattices (cached own blocks, rebuilt cross/image blocks)."""
+        return _assemble(self._surf, self._offsets, self.symmetry, own_cached=True)
+
+    def _loads(self, t: float, dt: float, vinf: np.ndarray, u_ind: np.ndarray) -> UVLMLoads:
+        forces, moments, pj = [], [], []
+        k = 0
+        for s in self._surf:
+            q = vinf + u_ind[k : k + s.n] - s.v_colloc
+            k += s.n
+            dp, f, m = _panel_loads(s, q, (s.gamma - s.gamma_prev) / dt, self.options)
+            s.pressure_jump = dp
+            forces.append(f)
+            moments.append(m)
+            pj.append(dp.copy())
+        return _make_loads(t, self._surf, forces, moments, pj)
+
+
+def _make_loads(t, surfaces, forces, moments, pj) -> UVLMLoads:
+    force = np.array(forces)
+    moment = np.array(moments)
+    m_tot = moment.sum(axis=0) + sum(np.cross(s.p, f) for s, f in zip(surfaces, forces))
+    return UVLMLoads(
+        t=t, force=force, moment=moment, force_total=force.sum(axis=0), moment_total=m_tot,
+        pressure_jump=pj, circulation=[s.gamma.copy() for s in surfaces],
+    )
+
+
+def _assemble(surfaces: Sequence[_Surface], offsets: np.ndarray, symmetry: bool,
+              own_cached: bool) -> np.ndarray:
+    ntot = int(offsets[-1])
+    a = np.empty((ntot, ntot))
+    for i, si in enumerate(surfaces):
+        ri = slice(offsets[i], offsets[i + 1])
+        for j, sj in enumerate(surfaces):
+            rj = slice(offsets[j], offsets[j + 1])
+            if i == j and own_cached:
+                a[ri, rj] = si.a_own
+            else:
+                a[ri, rj] = kernels.ring_influence_matrix(
+                    si.colloc, si.normals, sj.rings, sj.sign, sj.bound_core_sq, False
+                )
+            if symmetry:
+                a[ri, rj] += kernels.ring_influence_matrix(
+                    si.colloc, si.normals, sj.rings, sj.sign, sj.bound_core_sq, True
+                )
+    return a
+
+
+def _shed_ratio(surfaces, poses, dt, vinf, prev) -> tuple[float, int]:
+    """Largest trailing-edge displacement per step relative to the air, in mean panel chords
+    (and the lattice where it occurs).  ``prev`` = previous (R, p) per lattice, or None to use
+    the pose velocities."""
+    best, where = 0.0, 0
+    for k, (s, pose) in enumerate(zip(surfaces, poses)):
+        R, p, omega, v = pose
+        x = s.te_points(R, p)
+        if prev is None:
+            d = (v + np.cross(omega, x - p) - vinf) * dt
+        else:
+            d = x - s.te_points(*prev[k]) - vinf * dt
+        r = float(np.linalg.norm(d, axis=1).max()) / s.panel_chord
+        if r > best:
+            best, where = r, k
+    return best, where
+
+
+# ============================================================================== drivers
+def run_prescribed(
+    lattices: Sequence[Lattice],
+    motion: Callable[[float], Sequence[Pose]],
+    dt: float,
+    n_steps: int,
+    freestream=(0.0, 0.0, 0.0),
+    options: UVLMOptions | None = None,
+    symmetry: bool = False,
+    progress: bool = False,
+) -> UVLMResult:
+    """Run the UVLM for prescribed motion ``motion(t) -> poses`` at ``t_k = k dt``,
+    ``k = 0 .. n_steps-1`` (the wing starts impulsively at ``t_0``).
+
+    Before marching, the shedding rule is checked over the whole run (module docstring).
+    """
+    lattices = _check_lattices(lattices)
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise ParameterError(f"dt must be > 0 (s), got {dt!r}")
+    if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
+        raise ParameterError(f"n_steps must be an integer >= 1, got {n_steps!r}")
+    vinf = _as_vector(freestream, "freestream")
+    solver = UVLMSolver(lattices, options, symmetry)
+    times = np.arange(n_steps) * float(dt)
+    all_poses = []
+    for k, t in enumerate(times):
+        ps = motion(float(t))
+        if len(ps) != len(lattices):
+            raise ParameterError(
+                f"step {k}: motion(t) must return one pose per lattice ({len(lattices)}), got "
+                f"{len(ps)}"
+            )
+        all_poses.append([_as_pose(p, j, k, float(t)) for j, p in enumerate(ps)])
+    _check_run_shedding(solver, all_poses, float(dt), vinf)
+    nl = len(lattices)
+    force = np.zeros((n_steps, nl, 3))
+    moment = np.zeros((n_steps, nl, 3))
+    f_tot = np.zeros((n_steps, 3))
+    m_tot = np.zeros((n_steps, 3))
+    circ = [np.zeros((n_steps, lat.nc, lat.ns)) for lat in lattices]
+    iterator = range(n_steps)
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(iterator, desc="UVLM", unit="step")
+    for k in iterator:
+        loads = solver.step(float(times[k]), all_poses[k], float(dt), vinf)
+        force[k], moment[k] = loads.force, loads.moment
+        f_tot[k], m_tot[k] = loads.force_total, loads.moment_total
+        for j in range(nl):
+            circ[j][k] = loads.circulation[j]
+    same = len({(lat.nc, lat.ns) for lat in lattices}) == 1
+    circulation = np.stack(circ, axis=1) if same else circ
+    seg, gam = solver.wake_segments()
+    return UVLMResult(t=times, force=force, moment=moment, force_total=f_tot,
+                      moment_total=m_tot, circulation=circulation, wake_segments=seg,
+                      wake_circulation=gam)
+
+
+def _check_run_shedding(solver: UVLMSolver, all_poses, dt: float, vinf: np.ndarray) -> None:
+    opts = solver.options
+    best, prev = 0.0, None
+    for poses in all_poses:
+        r, _ = _shed_ratio(solver._surf, poses, dt, vinf, prev)
+        best = max(best, r)
+        prev = [(p[0], p[1]) for p in poses]
+    if best < opts.min_shed_ratio:
+        dt_min = dt * opts.min_shed_ratio / max(best, 1e-300)
+        raise ParameterError(
+            f"dt: the largest trailing-edge displacement per step over the run is {best:.3g} "
+            f"mean panel chords; allowed [{opts.min_shed_ratio}, {opts.max_shed_ratio}] "
+            f"(dt >= {dt_min:.3g} s, or is the wing not moving relative to the air?)"
+        )
+
+
+def steady_solve(
+    lattices: Sequence[Lattice],
+    freestream,
+    poses: Sequence[Pose] | None = None,
+    options: UVLMOptions | None = None,
+    symmetry: bool = False,
+    wake_length: float | None = None,
+) -> UVLMLoads:
+    """Steady vortex-lattice solution of fixed lattices in a uniform ``freestream``.
+
+    The wake of each lattice is one row of rings from the shedding line, straight along the
+    freestream for ``wake_length`` (default 1000 x the largest lattice extent), carrying the
+    trailing-edge circulation (steady Kutta condition) -- the ring equivalent of the horseshoe
+    VLM.  Loads as in the UVLM (:func:`_panel_loads`) with ``dGamma/dt = 0``.  ``poses``
+    (default: identity) must have zero velocities.
+    """
+    lattices = _check_lattices(lattices)
+    options = options if options is not None else UVLMOptions()
+    vinf = _as_vector(freestream, "freestream")
+    speed = float(np.linalg.norm(vinf))
+    if speed <= 0:
+        raise ParameterError("freestream must be non-zero for a steady solution")
+    if poses is None:
+        poses = [(np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3))] * len(lattices)
+    poses = [_as_pose(p, k, 0, 0.0) for k, p in enumerate(poses)]
+    for k, (_, _, w, v) in enumerate(poses):
+        if np.any(w != 0) or np.any(v != 0):
+            raise ParameterError(f"poses[{k}]: omega and v must be zero for a steady solution")
+    surf = [_Surface(lat, options) for lat in lattices]
+    for s, pose in zip(surf, poses):
+        s.place(pose)
+    offsets = np.cumsum([0] + [s.n for s in surf])
+    a = _assemble(surf, offsets, symmetry, own_cached=False)
+    if wake_length is None:
+        wake_length = 1e3 * max(float(np.ptp(s.rings.reshape(-1, 3), axis=0).max()) for s in surf)
+    direction = vinf / speed
+    for s in surf:
+        s.wake_verts = np.ascontiguousarray(
+            np.stack([s.rings[-1], s.rings[-1] + wake_length * direction])
+        )
+    # Wake ring j carries the circulation of trailing-edge ring j: add its influence to column j.
+    colloc = np.concatenate([s.colloc for s in surf])
+    normals = np.concatenate([s.normals for s in surf])
+    for j, s in enumerate(surf):
+        cols = offsets[j] + (s.nc - 1) * s.ns + np.arange(s.ns)
+        for mirror in (False, True) if symmetry else (False,):
+            a[:, cols] += kernels.ring_influence_matrix(
+                colloc, normals, s.wake_verts, s.sign, s.core0_sq, mirror
+            )
+    b = -(normals @ vinf)
+    gam = scipy.linalg.solve(a, b, check_finite=False)
+    res = np.abs(a @ gam - b).max() / max(np.abs(b).max(), 1e-300)
+    if not (np.all(np.isfinite(gam)) and res <= _SOLVE_RESIDUAL_TOL):
+        raise ConvergenceError(f"steady solve failed, relative residual {res:.3g}")
+    for s, lo in zip(surf, offsets[:-1]):
+        s.gamma = gam[lo : lo + s.n].reshape(s.nc, s.ns)
+        s.wake_gamma = np.ascontiguousarray(s.gamma[-1:].copy())
+        s.wake_birth = np.zeros(2)
+        s.n_rows = 1
+    bound = _pack(surf, "bound", 0.0, options, symmetry)
+    steady_opts = UVLMOptions(**{**asdict(options), "nu": options.nu})
+    wake = _pack(surf, "wake", 0.0, steady_opts, symmetry)
+    u_ind = _velocity(colloc, np.concatenate([bound, wake], axis=1))
+    forces, moments, pj = [], [], []
+    k = 0
+    for s in surf:
+        q = vinf + u_ind[k : k + s.n] - s.v_colloc
+        k += s.n
+        dp, f, m = _panel_loads(s, q, np.zeros((s.nc, s.ns)), options)
+        forces.append(f)
+        moments.append(m)
+        pj.append(dp)
+    return _make_loads(0.0, surf, forces, moments, pj)
+
+
+_ = field  # dataclasses.field kept for subclasses' defaults

@@ -1,0 +1,144 @@
+"""The longitudinal flight of the insect as CasADi functions (one owner of the symbolic graph).
+
+Symmetric wings keep the motion in the x–z plane, so the state is planar, in Pinocchio's
+conventions: ``s = (p_x, p_z, ψ, v_x, v_z, ω_y)`` with ψ the rotation about +y_G (nose-up pitch
+Θ = −ψ) and (v_x, v_z, ω_y) body-local. The body's acceleration comes from the CasADi twin of the
+Pinocchio tree (:class:`~insectdyn.dynamics.casadi_twin.CasadiTree`), the wings' loads from the
+quasi-steady model evaluated in CasADi (:func:`~insectdyn.aero.quasi_steady.strip_wrench`).
+
+One wingbeat is integrated with classical RK4 over the phase τ ∈ [0, 1] (t = τ/f), so the
+frequency f may be an unknown; a quadrature state accumulates ∫ψ dt for the mean pitch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from insectdyn.aero.quasi_steady import QuasiSteady, strip_wrench
+from insectdyn.dynamics.casadi_twin import CasadiTree
+from insectdyn.kinematics.wing import WingKinematics
+from insectdyn.model.urdf import SIDES, InsectModel
+
+
+def _full_state(model: InsectModel, kin: WingKinematics, t, s, params):
+    """Full q, v and wing q̈ (CasADi) from the planar state and the trim parameters."""
+    f, phi_mean, alpha_mean = params[0], params[1], params[2]
+    motion = kin.evaluate(t, xp=ca, frequency=f, phi_mean=phi_mean, alpha_mean=alpha_mean)
+    nj = model.pin_model.nv - 6
+    qj, vj, aj = [0] * nj, [0] * nj, [0] * nj
+    for key, iv in model.wing_v_index.items():
+        qj[iv - 6], vj[iv - 6], aj[iv - 6] = motion.q[key], motion.qd[key], motion.qdd[key]
+    psi = s[2]
+    q = ca.vertcat(s[0], 0, s[1], 0, ca.sin(psi / 2), 0, ca.cos(psi / 2), *qj)
+    v = ca.vertcat(s[3], 0, s[4], 0, s[5], 0, *vj)
+    return q, v, ca.vertcat(*aj)
+
+
+def body_wrench_terms(model: InsectModel, tree: CasadiTree, aero: QuasiSteady | None, q, v,
+                      qdd_j):
+    """External wrenches (njoints × 6) of the QS wings, and the aero wrench on the body frame."""
+    fext = ca.SX.zeros(model.pin_model.njoints, 6) if isinstance(q, ca.SX) else \
+        ca.MX.zeros(model.pin_model.njoints, 6)
+    body = ca.DM.zeros(6)
+    if aero is None:
+        return fext, body
+    a = ca.vertcat(ca.DM.zeros(6), qdd_j)
+    placements, vel, acc = tree.forward(q, v, a, gravity=False)
+    for side in SIDES:
+        jid = model.wing_joint_id[(side, "rotation")]
+        f, m = strip_wrench(aero.strips[side], vel[jid][0], vel[jid][1], acc[jid][0],
+                            acc[jid][1], aero.rho, aero.coefficients, xp=ca)
+        fext[jid, 0:3] = f.T
+        fext[jid, 3:6] = m.T
+        fb, mb = tree.placement_in_body(placements, jid).act_force(f, m)
+        body = body + ca.vertcat(fb, mb)
+    return fext, body
+
+
+@dataclass
+class WingbeatMap:
+    """CasADi functions of one wingbeat for a model, kinematics shape and aero model.
+
+    - ``rhs(s, tau, p) -> ds/dt`` with p = (f, φ̄, ᾱ);
+    - ``wingbeat(s0, p) -> s(T), ∫ψ dt`` (RK4, ``n_steps`` steps);
+    - ``tethered(vel_g, omega_y, psi, p) -> mean body-frame aero wrench and mean hold wrench``
+      over one wingbeat (body moving at constant ground velocity ``vel_g`` = (v_x, v_z), pitch rate
+      ``omega_y``, attitude ψ).
+    """
+
+    model: InsectModel
+    kinematics: WingKinematics
+    aero: QuasiSteady | None
+    n_steps: int
+    rhs: ca.Function
+    wingbeat: ca.Function
+    tethered: ca.Function
+
+
+def build_wingbeat_map(model: InsectModel, kinematics: WingKinematics,
+                       aero: QuasiSteady | None, n_steps: int = 80,
+                       gravity: bool = True) -> WingbeatMap:
+    tree = CasadiTree(model.pin_model)
+    s = ca.SX.sym("s", 6)
+    tau = ca.SX.sym("tau")
+    p = ca.SX.sym("p", 3)
+    t = tau / p[0]
+    q, v, qdd = _full_state(model, kinematics, t, s, p)
+    fext, _ = body_wrench_terms(model, tree, aero, q, v, qdd)
+    a_full = ca.vertcat(ca.DM.zeros(6), qdd)
+    tau0 = tree.rnea(q, v, a_full, fext, gravity)
+    a_b = -ca.solve(tree.base_inertia(q), tau0[0:6])
+    psi = s[2]
+    ds = ca.vertcat(ca.cos(psi) * s[3] + ca.sin(psi) * s[4],
+                    -ca.sin(psi) * s[3] + ca.cos(psi) * s[4],
+                    s[5], a_b[0], a_b[2], a_b[4])
+    rhs = ca.Function("rhs", [s, tau, p], [ds])
+
+    # One RK4 step in phase: dτ = 1/N, dt = dτ / f; state (s, ∫ψ dt).
+    x = ca.SX.sym("x", 7)
+    dtau = 1.0 / n_steps
+
+    def f_ext(xx, tt):
+        d = rhs(xx[0:6], tt, p)
+        return ca.vertcat(d, xx[2]) / p[0]
+
+    k1 = f_ext(x, tau)
+    k2 = f_ext(x + dtau / 2 * k1, tau + dtau / 2)
+    k3 = f_ext(x + dtau / 2 * k2, tau + dtau / 2)
+    k4 = f_ext(x + dtau * k3, tau + dtau)
+    step = ca.Function("step", [x, tau, p], [x + dtau / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    s0 = ca.MX.sym("s0", 6)
+    pm = ca.MX.sym("p", 3)
+    xk = ca.vertcat(s0, 0)
+    for k in range(n_steps):
+        xk = step(xk, k * dtau, pm)
+    wingbeat = ca.Function("wingbeat", [s0, pm], [xk[0:6], xk[6]])
+    tethered = _tethered_function(model, kinematics, tree, aero, n_steps, gravity)
+    return WingbeatMap(model, kinematics, aero, n_steps, rhs, wingbeat, tethered)
+
+
+def _tethered_function(model, kinematics, tree, aero, n_steps, gravity) -> ca.Function:
+    vel_g = ca.SX.sym("vel_g", 2)
+    omega_y = ca.SX.sym("omega_y")
+    psi = ca.SX.sym("psi")
+    p = ca.SX.sym("p", 3)
+    tau = ca.SX.sym("tau")
+    c, sn = ca.cos(psi), ca.sin(psi)
+    # body-local velocity from the ground velocity: v_b = R_y(ψ)ᵀ v_G
+    vb = ca.vertcat(c * vel_g[0] - sn * vel_g[1], sn * vel_g[0] + c * vel_g[1])
+    s = ca.vertcat(0, 0, psi, vb[0], vb[1], omega_y)
+    q, v, qdd = _full_state(model, kinematics, tau / p[0], s, p)
+    fext, body = body_wrench_terms(model, tree, aero, q, v, qdd)
+    tau0 = tree.rnea(q, v, ca.vertcat(ca.DM.zeros(6), qdd), fext, gravity)
+    inst = ca.Function("inst", [vel_g, omega_y, psi, p, tau], [body, -tau0[0:6]])
+    # trapezoid on a periodic integrand = rectangle rule: spectrally accurate
+    taus = np.arange(n_steps) / n_steps
+    vg, om, ps, pm = ca.MX.sym("vg", 2), ca.MX.sym("om"), ca.MX.sym("ps"), ca.MX.sym("pm", 3)
+    mapped = inst.map(n_steps)
+    b, h = mapped(ca.repmat(vg, 1, n_steps), ca.repmat(om, 1, n_steps), ca.repmat(ps, 1, n_steps),
+                  ca.repmat(pm, 1, n_steps), ca.DM(taus).T)
+    return ca.Function("tethered", [vg, om, ps, pm],
+                       [ca.sum2(b) / n_steps, ca.sum2(h) / n_steps])

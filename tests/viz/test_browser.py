@@ -1,0 +1,111 @@
+"""A real headless Chromium shows the moth: the served page and the static export.
+
+Pixel checks, on screenshots rendered by WebGL (SwiftShader):
+
+- body: pixels with the chromaticity (r, g, b)/(r + g + b) of the URDF body colour, which
+  Phong shading scales in brightness but keeps in hue;
+- wings: pixels within a few levels of the colours the pressure colour map gives for the
+  frame's pressures (the surfaces are unlit, so colours arrive unchanged);
+- wake: likewise for the circulation colour map and the frame's circulations;
+- two animation times differ: the static page paused at two frames (``page.html?t=``), and the
+  served page, which plays, shot at two virtual times half a loop apart.
+
+Chromium must be installed (``.ci/install_chromium.sh``); these tests fail, not skip, without it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from insectdyn.viz import export_html, show
+from insectdyn.viz.meshcat_scene import CIRCULATION_CMAP, PRESSURE_CMAP, map_colors
+
+from .conftest import BODY_RGBA, screenshot
+from .test_server import free_port_pair
+
+pytestmark = pytest.mark.browser
+
+SIZE = (640, 480)
+UNLIT_TOL = 4  # 8-bit levels: rounding of the colour through WebGL, antialiasing excluded
+CHROMA_TOL = 0.03  # shading changes brightness; 0.03 separates brown from the wing's reds
+MIN_BODY_PX = 500  # the body box covers 1700-2200 px of 640x480 at every phase seen
+MIN_WING_PX = 1500  # 4500-8500 px seen
+MIN_WAKE_PX = 200  # 1-pixel lines: 500-2000 exact pixels seen once the wake is a sheet
+MIN_CHANGED = 0.01  # fraction of pixels that change between two animation times
+
+
+def palette(values, limit: float, cmap: str) -> np.ndarray:
+    return np.unique(np.round(map_colors(np.ravel(values), limit, cmap) * 255), axis=0)
+
+
+def count_near(img: np.ndarray, colors: np.ndarray, tol: int = UNLIT_TOL) -> int:
+    pix = img.reshape(-1, 1, 3).astype(int)
+    near = np.zeros(pix.shape[0], dtype=bool)
+    for chunk in np.array_split(colors.astype(int), max(1, len(colors) // 64)):
+        near |= (np.abs(pix - chunk[None]).max(axis=2) <= tol).any(axis=1)
+    return int(near.sum())
+
+
+def count_body(img: np.ndarray) -> int:
+    rgb = img.reshape(-1, 3).astype(float)
+    total = rgb.sum(axis=1)
+    chroma = rgb / np.maximum(total, 1.0)[:, None]
+    target = np.asarray(BODY_RGBA[:3]) / sum(BODY_RGBA[:3])
+    return int(((np.abs(chroma - target).max(axis=1) < CHROMA_TOL) & (total > 60)).sum())
+
+
+def changed_fraction(a: np.ndarray, b: np.ndarray) -> float:
+    return float((np.abs(a.astype(int) - b.astype(int)).max(axis=2) > 40).mean())
+
+
+def check_moth(img: np.ndarray, wing: np.ndarray, wake: np.ndarray | None) -> dict[str, int]:
+    counts = {"body": count_body(img), "wing": count_near(img, wing)}
+    if wake is not None:
+        counts["wake"] = count_near(img, wake)
+    assert counts["body"] >= MIN_BODY_PX, counts
+    assert counts["wing"] >= MIN_WING_PX, counts
+    if wake is not None:
+        assert counts["wake"] >= MIN_WAKE_PX, counts
+    return counts
+
+
+def test_static_export_two_times(tmp_path, uvlm_recording, fixture_model):
+    page = tmp_path / "moth.html"
+    summary = export_html(uvlm_recording, page, fixture_model)
+    idx = summary.frame_indices
+    playback = (uvlm_recording.t[idx] - uvlm_recording.t[idx[0]]) * 50.0
+    images = []
+    for k in (len(idx) // 4, 3 * len(idx) // 4):
+        frame = uvlm_recording.aero_frames[idx[k]]
+        t_k = playback[k] + 0.25 * (playback[k + 1] - playback[k])  # inside frame k's interval
+        img = screenshot(f"{page.as_uri()}?t={t_k:.6f}", tmp_path / f"static{k}.png",
+                         tmp_path / f"profile{k}", SIZE, budget_ms=2000)
+        check_moth(
+            img,
+            palette(frame["wing_pressure"], summary.pressure_limit, PRESSURE_CMAP),
+            palette(frame["wake_gamma"], summary.circulation_limit, CIRCULATION_CMAP),
+        )
+        images.append(img)
+    assert changed_fraction(*images) > MIN_CHANGED
+
+
+def test_served_page_plays(tmp_path, uvlm_recording, fixture_model):
+    frames = uvlm_recording.aero_frames
+    port = free_port_pair()
+    with show(uvlm_recording, fixture_model, port=port) as viewer:
+        s = viewer.summary
+        wing = palette([f["wing_pressure"] for f in frames], s.pressure_limit, PRESSURE_CMAP)
+        wake = palette(np.concatenate([f["wake_gamma"] for f in frames]), s.circulation_limit,
+                       CIRCULATION_CMAP)
+        half_loop_ms = int(round(500 * s.duration))
+        images, wake_px = [], []
+        for i, budget in enumerate((3000, 3000 + half_loop_ms)):
+            img = screenshot(viewer.url, tmp_path / f"served{i}.png", tmp_path / f"prof{i}",
+                             SIZE, budget_ms=budget)
+            wake_px.append(check_moth(img, wing, None) and count_near(img, wake))
+            images.append(img)
+    # The wake exists at every frame but the first, so at least one of two times half a loop
+    # apart shows it.
+    assert max(wake_px) >= MIN_WAKE_PX, wake_px
+    assert changed_fraction(*images) > MIN_CHANGED
