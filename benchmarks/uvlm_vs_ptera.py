@@ -264,72 +264,128 @@ def make_motion(case: Case):
     return motion
 
 
-def uvlm_options(core: str, max_wake_rows: int | None):
-    """UVLMOptions matching Ptera's core model (core='ptera') or insectdyn's defaults."""
+def ptera_core_fraction(lattice) -> float:
+    """Ptera's initial core r_c0 = 0.03 x standard mean chord, in insectdyn's unit (the
+    lattice's mean panel chord = area / (span nc))."""
+    return PTERA_CORE_FRACTION_OF_MEAN_CHORD * MEAN_CHORD / lattice.mean_panel_chord
+
+
+def uvlm_options(core: str, wake_max_age: float | None, lattice):
+    """UVLMOptions with Ptera's core constants (core='ptera') or insectdyn's defaults.
+
+    'ptera': initial radius r_c0 = 5.4e-4 m on wake AND bound rings (Ptera regularises its
+    bound rings with the same r_c0), growth rc^2 = r_c0^2 + 4 a_L (nu + a_1 |Gamma|) age with
+    a_L = 1.25643, a_1 = 1e-4.  What insectdyn cannot (yet) be told is reported by
+    :func:`core_model_gaps`.
+    """
     from insectdyn.aero.uvlm import UVLMOptions
 
-    kwargs: dict = {"free_wake": True}
-    if max_wake_rows is not None:
-        kwargs["max_wake_rows"] = max_wake_rows
+    kwargs: dict = {"rho": RHO, "nu": NU, "free_wake": True, "wake_max_age": wake_max_age}
     if core == "ptera":
+        fraction = ptera_core_fraction(lattice)
         kwargs.update(
-            core_radius=PTERA_CORE_FRACTION_OF_MEAN_CHORD * MEAN_CHORD,
-            core_growth_lamb=PTERA_LAMB,
-            core_growth_squire=PTERA_SQUIRE,
-            nu=NU,
+            wake_core_fraction=fraction,
+            bound_core_fraction=fraction,
+            lamb_oseen_a=PTERA_LAMB,
+            squire_a1=PTERA_SQUIRE,
         )
-    kwargs["rho"] = RHO
     return UVLMOptions(**kwargs)
+
+
+def core_model_gaps() -> list[str]:
+    """Differences between insectdyn's core model and Ptera's that no option removes (read
+    from insectdyn's source so that the list shrinks when options appear)."""
+    import inspect
+
+    from insectdyn.aero import kernels, uvlm
+
+    gaps = []
+    fields = set(uvlm.UVLMOptions.__dataclass_fields__)
+    if not fields & {"core_profile", "core_model", "vatistas_n"}:
+        kernel_doc = inspect.getdoc(kernels) or ""
+        profile = "Vatistas n = 2, h^2/sqrt(h^4 + rc^4)" if "n = 2" in kernel_doc else "?"
+        gaps.append(
+            f"core profile: insectdyn {profile}; Ptera Scully / Vatistas n = 1, h^2/(h^2 + rc^2)"
+        )
+    if "Gamma_leg" in (inspect.getdoc(kernels.pack_sheet_segments) or ""):
+        gaps.append(
+            "core growth uses the net leg circulation |Gamma_leg| (insectdyn) vs the ring "
+            "circulation |Gamma_ring| (Ptera)"
+        )
+    return gaps
 
 
 def run_insectdyn(
     case: Case,
     cycles: int,
     steps_per_cycle: int,
-    max_wake_rows: int | None,
+    wake_cycles: int | None,
     core: str,
     threads: int | None,
+    symmetry: bool = False,
+    repeat: int = 3,
 ) -> dict:
-    """Warm numba up (timed apart), then time one insectdyn run of the case."""
+    """Warm numba up (timed apart), then time ``repeat`` insectdyn runs of the case; the
+    median is reported (the machine is shared: the minimum and all times are kept too).
+
+    ``symmetry``: for a pair, model the left wing and let insectdyn add the mirror image
+    (half the unknowns); the right wing's loads are then the mirror of the left's."""
     from insectdyn.aero.uvlm import run_prescribed
 
     if threads is not None:
         numba.set_num_threads(threads)
-    dt_s = 1.0 / FLAP_FREQUENCY_HZ / steps_per_cycle
+    period = 1.0 / FLAP_FREQUENCY_HZ
+    dt_s = period / steps_per_cycle
     n_steps = cycles * steps_per_cycle
-    lattices = build_lattices(case)
-    motion = make_motion(case)
-    options = uvlm_options(core, max_wake_rows)
+    use_symmetry = symmetry and case.pair
+    lattices = build_lattices(case)[:1] if use_symmetry else build_lattices(case)
+    sides = [1] if use_symmetry else wing_sides(case)
+
+    def motion(t: float):
+        return [wing_pose(t, side) for side in sides]
+
+    # Keep rings whose older edge is at most wake_cycles periods old: wake_cycles x
+    # steps_per_cycle rows, as Ptera's max_wake_rows (half a step of slack for rounding).
+    wake_max_age = None if wake_cycles is None else (wake_cycles * steps_per_cycle + 0.5) * dt_s
+    options = uvlm_options(core, wake_max_age, lattices[0])
+    kwargs = {"freestream": tuple(freestream()), "options": options, "symmetry": use_symmetry}
 
     t0 = time.perf_counter()
-    run_prescribed(lattices, motion, dt_s, 3, freestream=tuple(freestream()), options=options)
+    run_prescribed(lattices, motion, dt_s, 3, **kwargs)
     warmup_s = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    result = run_prescribed(
-        lattices, motion, dt_s, n_steps, freestream=tuple(freestream()), options=options
-    )
-    run_s = time.perf_counter() - t0
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        result = run_prescribed(lattices, motion, dt_s, n_steps, **kwargs)
+        times.append(time.perf_counter() - t0)
+    run_s = float(np.median(times))
 
     force = np.asarray(result.force, dtype=float)  # (n, n_lattices, 3), inertial
+    if use_symmetry:
+        force = np.concatenate([force, force * np.array([1.0, -1.0, 1.0])], axis=1)
     thrust_hat, lift_hat = thrust_lift_axes()
     thrust = force @ thrust_hat
     lift = force @ lift_hat
     last = slice(n_steps - steps_per_cycle, n_steps)
-    wake_rings = _wake_ring_count(result)
     return {
         "code": "insectdyn",
         "case": case.name,
         "core": core,
+        "symmetry": use_symmetry,
         "options": repr(options),
+        "core_model_gaps": core_model_gaps() if core == "ptera" else [],
         "threads": int(numba.get_num_threads()),
         "num_steps": n_steps,
         "delta_time_s": dt_s,
         "warmup_s": warmup_s,
         "run_s": run_s,
+        "run_s_min": min(times),
+        "run_s_all": times,
         "per_step_s": run_s / n_steps,
         "per_cycle_s": run_s / cycles,
-        "wake_rings_end": wake_rings,
+        "wake_rings_end": _wake_ring_count(result, lattices[0].ns, len(lattices))
+        * (2 if use_symmetry else 1),
         "t_s": np.asarray(result.t, dtype=float).tolist(),
         "thrust_per_wing_N": thrust.tolist(),
         "lift_per_wing_N": lift.tolist(),
@@ -342,13 +398,12 @@ def run_insectdyn(
     }
 
 
-def _wake_ring_count(result) -> int | None:
-    """Wake rings at the end, if the result exposes them (attribute names vary)."""
-    for name in ("wake_ring_count", "n_wake_rings", "wake_rings"):
-        value = getattr(result, name, None)
-        if value is not None:
-            return int(np.asarray(value).ravel()[-1]) if np.ndim(value) else int(value)
-    return None
+def _wake_ring_count(result, ns: int, n_lattices: int) -> int:
+    """Wake rings at the end from the final net wake segments: a sheet of R x ns rings has
+    (R + 1) ns + R (ns + 1) merged segments (kernels.sheet_segment_count)."""
+    m = int(np.asarray(result.wake_segments).shape[0])
+    rows = (m - n_lattices * ns) / (2 * ns + 1)
+    return int(round(rows * ns))
 
 
 # ------------------------------------------------------------------------------ reporting
@@ -377,6 +432,7 @@ def summarise(case: Case, args, ptera: dict, runs: list[dict], kin_error: float)
         comparisons.append(
             {
                 "insectdyn_threads": ours["threads"],
+                "insectdyn_symmetry": ours["symmetry"],
                 "ratio_wall": ptera["run_s"] / ours["run_s"],
                 "ratio_per_step": ptera["per_step_s"] / ours["per_step_s"],
                 "thrust_rel_diff": relative(o_mean["thrust_N"], p_mean["thrust_N"]),
@@ -395,6 +451,12 @@ def summarise(case: Case, args, ptera: dict, runs: list[dict], kin_error: float)
                         o_mean["lift_per_wing_N"], _ptera_per_wing(ptera, case, "lift"), strict=True
                     )
                 ],
+                "thrust_rel_diff_to_ptera_normal_part": relative(
+                    o_mean["thrust_N"], ptera["mean_last_cycle_normal_part"]["thrust_N"]
+                ),
+                "lift_rel_diff_to_ptera_normal_part": relative(
+                    o_mean["lift_N"], ptera["mean_last_cycle_normal_part"]["lift_N"]
+                ),
                 "history_rms_rel_diff": history_rms_difference(ptera, ours, args.steps_per_cycle),
             }
         )
@@ -450,12 +512,13 @@ def print_table(record: dict) -> None:
     )
     for ours, cmp in zip(record["insectdyn"], record["comparison"], strict=True):
         print(
-            f"\n  insectdyn on {ours['threads']} thread(s) (Ptera: numba kernels capped at "
-            f"{p['numba_kernel_thread_ceiling']} thread(s))"
+            f"\n  insectdyn on {ours['threads']} thread(s)"
+            + (", pair as one wing + symmetry image" if ours["symmetry"] else "")
+            + f" (Ptera: numba kernels capped at {p['numba_kernel_thread_ceiling']} thread(s))"
         )
         print(f"  {'':22s}{'Ptera 5.1.0':>14s}{'insectdyn':>14s}{'Ptera/insectdyn':>18s}")
         for label, key, scale, unit in (
-            ("wall (run)", "run_s", 1.0, "s"),
+            ("wall (run, median)", "run_s", 1.0, "s"),
             ("per step", "per_step_s", 1e3, "ms"),
             ("per cycle", "per_cycle_s", 1.0, "s"),
         ):
@@ -470,6 +533,15 @@ def print_table(record: dict) -> None:
             ("lift [mN]", "lift_N", cmp["lift_rel_diff"]),
         ):
             print(f"  {label:22s}{pm[key] * 1e3:14.3f}{om[key] * 1e3:14.3f}{diff * 100:17.2f}%")
+        pn = p["mean_last_cycle_normal_part"]
+        print(
+            f"  {'  normal part only':22s}{pn['thrust_N'] * 1e3:14.3f}{'':14s}"
+            f"{cmp['thrust_rel_diff_to_ptera_normal_part'] * 100:17.2f}%  (thrust)"
+        )
+        print(
+            f"  {'':22s}{pn['lift_N'] * 1e3:14.3f}{'':14s}"
+            f"{cmp['lift_rel_diff_to_ptera_normal_part'] * 100:17.2f}%  (lift)"
+        )
         print(
             f"  last-cycle history RMS difference: thrust "
             f"{cmp['history_rms_rel_diff']['thrust'] * 100:.2f} %, lift "
@@ -480,6 +552,11 @@ def print_table(record: dict) -> None:
             f"Ptera {p['warmup_s']:.2f} s; wake rings at end: Ptera {p['wake_rings_end']}, "
             f"insectdyn {ours['wake_rings_end']}"
         )
+    gaps = record["insectdyn"][0]["core_model_gaps"]
+    if gaps:
+        print("\n  core-model differences no insectdyn option removes:")
+        for gap in gaps:
+            print(f"    - {gap}")
     best = record["comparison"][0]
     ok_speed = best["ratio_wall"] >= TARGET_SPEEDUP
     ok_force = max(abs(best["thrust_rel_diff"]), abs(best["lift_rel_diff"])) <= (
@@ -526,20 +603,30 @@ def main(argv: list[str] | None = None) -> int:
         "added when this is more than 1",
     )
     parser.add_argument("--ptera-venv", default=os.environ.get("PTERA_VENV", DEFAULT_PTERA_VENV))
+    parser.add_argument(
+        "--no-symmetry-run",
+        action="store_true",
+        help="skip the extra insectdyn run of a pair as one wing plus its symmetry image",
+    )
+    parser.add_argument(
+        "--repeat", type=int, default=3, help="timed insectdyn runs per variant (median used)"
+    )
     parser.add_argument("--no-save", action="store_true")
     args = parser.parse_args(argv)
-    if args.cycles < 1 or args.steps_per_cycle < 4 or args.truncate_cycles < 1:
-        parser.error("--cycles, --truncate-cycles must be >= 1 and --steps-per-cycle >= 4")
+    if min(args.cycles, args.truncate_cycles, args.repeat) < 1 or args.steps_per_cycle < 4:
+        parser.error("--cycles, --truncate-cycles, --repeat must be >= 1, --steps-per-cycle >= 4")
 
     case = CASES[args.case]
     wake_cycles = args.truncate_cycles if args.truncate else None
-    wake_rows = None if wake_cycles is None else wake_cycles * args.steps_per_cycle
-
-    runs = [
-        run_insectdyn(case, args.cycles, args.steps_per_cycle, wake_rows, args.core, args.threads)
-    ]
+    common = (case, args.cycles, args.steps_per_cycle, wake_cycles, args.core)
+    # Headline: both wings as lattices, numba's threads.  Then one thread (Ptera's kernels
+    # run on one on this machine), then the symmetry image instead of the second lattice.
+    runs = [run_insectdyn(*common, args.threads, repeat=args.repeat)]
     if runs[0]["threads"] > 1:
-        runs.append(run_insectdyn(case, args.cycles, args.steps_per_cycle, wake_rows, args.core, 1))
+        runs.append(run_insectdyn(*common, 1, repeat=args.repeat))
+        numba.set_num_threads(runs[0]["threads"])
+    if case.pair and not args.no_symmetry_run:
+        runs.append(run_insectdyn(*common, args.threads, symmetry=True, repeat=args.repeat))
     ptera = run_ptera(case, args.cycles, args.steps_per_cycle, wake_cycles, args.ptera_venv)
     kin_error = check_kinematics(ptera, case)
     record = summarise(case, args, ptera, runs, kin_error)

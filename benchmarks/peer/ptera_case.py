@@ -162,16 +162,26 @@ def thrust_lift_axes(operating_point) -> tuple[np.ndarray, np.ndarray]:
     return thrust_hat, lift_hat / np.linalg.norm(lift_hat)
 
 
-def per_step_wing_forces(solver) -> np.ndarray:
-    """(n_steps, n_wings, 3) forces in Ptera geometry axes, summed over each wing's panels.
+def per_step_wing_forces(solver) -> tuple[np.ndarray, np.ndarray]:
+    """Forces in Ptera geometry axes, (n_steps, n_wings, 3), summed over each wing's panels:
+    the total, and its normal part sum_panels (F . n) n.
 
-    Post-processing only (outside the timed run): Ptera keeps a Panel object per panel and
-    step, so this loops over them in Python."""
-    forces = []
+    The normal part is what a pressure-jump load formulation (dp dS n, Katz & Plotkin eq.
+    13.37) computes; the rest is the in-plane (leading-edge suction) part of Ptera's
+    Kutta-Joukowski leg forces.  Post-processing only (outside the timed run): Ptera keeps
+    a Panel object per panel and step, so this loops over them in Python."""
+    total, normal = [], []
     for steady_problem in solver.steady_problems:
-        wings = steady_problem.airplanes[0].wings
-        forces.append([np.sum([p.forces_GP1 for p in np.ravel(w.panels)], axis=0) for w in wings])
-    return np.asarray(forces, dtype=float)
+        step_total, step_normal = [], []
+        for wing in steady_problem.airplanes[0].wings:
+            panels = np.ravel(wing.panels)
+            f = np.array([p.forces_GP1 for p in panels], dtype=float)
+            n = np.array([p.unitNormal_GP1 for p in panels], dtype=float)
+            step_total.append(f.sum(axis=0))
+            step_normal.append((np.einsum("ij,ij->i", f, n)[:, None] * n).sum(axis=0))
+        total.append(step_total)
+        normal.append(step_normal)
+    return np.asarray(total, dtype=float), np.asarray(normal, dtype=float)
 
 
 def planform_corners(problem, steps: list[int]) -> dict:
@@ -249,10 +259,12 @@ def run_case(
     solver.run(prescribed_wake=prescribed_wake, calculate_streamlines=False, show_progress=False)
     t2 = time.perf_counter()
 
-    forces_g = per_step_wing_forces(solver)
+    forces_g, normal_g = per_step_wing_forces(solver)
     thrust_hat, lift_hat = thrust_lift_axes(problem.steady_problems[0].operating_point)
     thrust = forces_g @ thrust_hat  # (n_steps, n_wings)
     lift = forces_g @ lift_hat
+    thrust_normal = normal_g @ thrust_hat
+    lift_normal = normal_g @ lift_hat
     last = slice(num_steps - steps_per_cycle, num_steps)
     own_mean_w = np.asarray(problem.finalMeanForces_W[0], dtype=float)
     run_s = t2 - t1
@@ -288,6 +300,11 @@ def run_case(
             "lift_N": float(lift[last].sum(axis=1).mean()),
             "thrust_per_wing_N": thrust[last].mean(axis=0).tolist(),
             "lift_per_wing_N": lift[last].mean(axis=0).tolist(),
+        },
+        "mean_last_cycle_normal_part": {
+            "note": "the panel-normal part of Ptera's panel forces, sum (F.n) n",
+            "thrust_N": float(thrust_normal[last].sum(axis=1).mean()),
+            "lift_N": float(lift_normal[last].sum(axis=1).mean()),
         },
         "ptera_own_final_mean": {
             "note": "Ptera finalMeanForces_W: trapezoid over the last cycle's samples "

@@ -246,7 +246,8 @@ def sheet_segment_count(n_rows, n_cols):
 
 @nb.njit(cache=True)
 def pack_sheet_segments(
-    vertices, gamma, sign, row_age, core0_sq, growth, squire, out, offset, mirror_y
+    vertices, gamma, sign, row_age, core0_sq, growth, squire, first_row_core_sq, out, offset,
+    mirror_y,
 ):
     """Write the merged segments of a structured ring sheet into ``out[:, offset:]``.
 
@@ -264,7 +265,10 @@ def pack_sheet_segments(
         rc^2 = core0_sq + growth * (1 + squire * |Gamma_leg|) * age
 
     with ``growth = 4 a_L nu`` and ``squire = a_1 / nu``; ``age`` is the vertex-row age
-    ``row_age`` (R+1,) for spanwise legs and the mean of the two rows for chordwise legs.
+    ``row_age`` (R+1,) for spanwise legs and the mean of the two rows for chordwise legs.  The
+    spanwise legs of vertex row 0 get ``first_row_core_sq`` instead: a wake's row 0 lies on
+    the wing's shedding line, and its legs must have the same core as the coincident bound legs
+    so that the two cancel exactly when the trailing-edge circulation is steady.
     With ``mirror_y`` the mirror image in y = 0 is written (y negated, circulation negated).
     Returns the offset after the last segment written.
     """
@@ -278,8 +282,12 @@ def pack_sheet_segments(
             gprev = gamma[r - 1, j] if r > 0 else 0.0
             gcur = gamma[r, j] if r < nr else 0.0
             glegs = gprev - gcur
-            k = _write_leg(vertices, r, j, r, j + 1, glegs, gsign, ysign, row_age[r],
-                           core0_sq, growth, squire, out, k)
+            if r == 0:
+                k = _write_leg(vertices, r, j, r, j + 1, glegs, gsign, ysign, 0.0,
+                               first_row_core_sq, 0.0, 0.0, out, k)
+            else:
+                k = _write_leg(vertices, r, j, r, j + 1, glegs, gsign, ysign, row_age[r],
+                               core0_sq, growth, squire, out, k)
     for r in range(nr):
         age = 0.5 * (row_age[r] + row_age[r + 1])
         for j in range(ncol + 1):

@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import scipy.linalg
@@ -412,8 +412,11 @@ class _Surface:
 
 
 def _pack(surfaces: Sequence[_Surface], which: str, t: float, options: UVLMOptions,
-          symmetry: bool, convect: bool = False) -> np.ndarray:
-    """Structure-of-arrays segment block of all bound sheets or all wakes (plus images)."""
+          symmetry: bool, convect: bool = False, core0: float | None = None) -> np.ndarray:
+    """Structure-of-arrays segment block of all bound sheets or all wakes (plus images).
+
+    ``convect`` selects the cores for evaluation at wake vertices; ``core0`` overrides the
+    wake's initial core (the steady solver's straight wake uses the bound core)."""
     growth = 4.0 * options.lamb_oseen_a * options.nu
     squire = options.squire_a1 / options.nu
     sizes = []
@@ -424,19 +427,23 @@ def _pack(surfaces: Sequence[_Surface], which: str, t: float, options: UVLMOptio
     out = np.empty((kernels.SOA_ROWS, total))
     k = 0
     for mirror in (False, True) if symmetry else (False,):
-        for s, size in zip(surfaces, sizes):
+        for s, size in zip(surfaces, sizes, strict=True):
             if size == 0:
                 continue
+            # Cores: at collocation points the bound legs and the coincident first wake row use
+            # the (negligible) bound core; at wake vertices both use the wake's initial core.
+            first = s.core0_sq if convect else s.bound_core_sq
             if which == "bound":
-                core = s.core0_sq if convect else s.bound_core_sq
                 k = kernels.pack_sheet_segments(
-                    s.rings, s.gamma, s.sign, np.zeros(s.nc + 1), core, 0.0, 0.0, out, k, mirror
+                    s.rings, s.gamma, s.sign, np.zeros(s.nc + 1), first, 0.0, 0.0, first, out,
+                    k, mirror,
                 )
             else:
                 ages = t - s.wake_birth[: s.n_rows + 1]
                 k = kernels.pack_sheet_segments(
                     s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows], s.sign, ages,
-                    s.core0_sq, growth, squire, out, k, mirror,
+                    s.core0_sq if core0 is None else core0, growth, squire, first, out, k,
+                    mirror,
                 )
     return out
 
@@ -645,7 +652,7 @@ class UVLMSolver:
         self._check_shedding(poses, dt, vinf, n, t)
         if self.time is not None:
             self._convect(dt, n, t)
-        for s, pose in zip(self._surf, poses):
+        for s, pose in zip(self._surf, poses, strict=True):
             s.place(pose)
             s.shed(t)
             s.truncate(t, self.options.wake_max_age)
@@ -657,10 +664,11 @@ class UVLMSolver:
         u_ind = u_wake + _velocity(colloc, bound_soa)
         loads = self._loads(t, dt, vinf, u_ind)
         # State for the convection of the next step (velocity field at this time level).
-        self._soa_convect = np.concatenate(
-            [wake_soa, _pack(self._surf, "bound", t, self.options, self.symmetry, convect=True)],
-            axis=1,
-        )
+        if self.options.free_wake:
+            self._soa_convect = np.concatenate(
+                [_pack(self._surf, kind, t, self.options, self.symmetry, convect=True)
+                 for kind in ("wake", "bound")], axis=1,
+            )
         self._freestream_prev = vinf
         self._u_ref = max(
             float(np.linalg.norm(vinf - s.v_colloc, axis=1).max()) for s in self._surf
@@ -740,7 +748,7 @@ class UVLMSolver:
                 f"step {n} (t = {t:.6g} s): circulation solve failed, relative residual "
                 f"{res:.3g} (allowed {_SOLVE_RESIDUAL_TOL})"
             )
-        for s, lo in zip(self._surf, self._offsets[:-1]):
+        for s, lo in zip(self._surf, self._offsets[:-1], strict=True):
             s.gamma = gam[lo : lo + s.n].reshape(s.nc, s.ns)
 
     def _full_matrix(self) -> np.ndarray:
@@ -764,7 +772,9 @@ class UVLMSolver:
 def _make_loads(t, surfaces, forces, moments, pj) -> UVLMLoads:
     force = np.array(forces)
     moment = np.array(moments)
-    m_tot = moment.sum(axis=0) + sum(np.cross(s.p, f) for s, f in zip(surfaces, forces))
+    m_tot = moment.sum(axis=0)
+    for s, f in zip(surfaces, forces, strict=True):
+        m_tot = m_tot + np.cross(s.p, f)
     return UVLMLoads(
         t=t, force=force, moment=moment, force_total=force.sum(axis=0), moment_total=m_tot,
         pressure_jump=pj, circulation=[s.gamma.copy() for s in surfaces],
@@ -797,7 +807,7 @@ def _shed_ratio(surfaces, poses, dt, vinf, prev) -> tuple[float, int]:
     (and the lattice where it occurs).  ``prev`` = previous (R, p) per lattice, or None to use
     the pose velocities."""
     best, where = 0.0, 0
-    for k, (s, pose) in enumerate(zip(surfaces, poses)):
+    for k, (s, pose) in enumerate(zip(surfaces, poses, strict=True)):
         R, p, omega, v = pose
         x = s.te_points(R, p)
         if prev is None:
@@ -914,7 +924,7 @@ def steady_solve(
         if np.any(w != 0) or np.any(v != 0):
             raise ParameterError(f"poses[{k}]: omega and v must be zero for a steady solution")
     surf = [_Surface(lat, options) for lat in lattices]
-    for s, pose in zip(surf, poses):
+    for s, pose in zip(surf, poses, strict=True):
         s.place(pose)
     offsets = np.cumsum([0] + [s.n for s in surf])
     a = _assemble(surf, offsets, symmetry, own_cached=False)
@@ -932,21 +942,20 @@ def steady_solve(
         cols = offsets[j] + (s.nc - 1) * s.ns + np.arange(s.ns)
         for mirror in (False, True) if symmetry else (False,):
             a[:, cols] += kernels.ring_influence_matrix(
-                colloc, normals, s.wake_verts, s.sign, s.core0_sq, mirror
+                colloc, normals, s.wake_verts, s.sign, s.bound_core_sq, mirror
             )
     b = -(normals @ vinf)
     gam = scipy.linalg.solve(a, b, check_finite=False)
     res = np.abs(a @ gam - b).max() / max(np.abs(b).max(), 1e-300)
     if not (np.all(np.isfinite(gam)) and res <= _SOLVE_RESIDUAL_TOL):
         raise ConvergenceError(f"steady solve failed, relative residual {res:.3g}")
-    for s, lo in zip(surf, offsets[:-1]):
+    for s, lo in zip(surf, offsets[:-1], strict=True):
         s.gamma = gam[lo : lo + s.n].reshape(s.nc, s.ns)
         s.wake_gamma = np.ascontiguousarray(s.gamma[-1:].copy())
         s.wake_birth = np.zeros(2)
         s.n_rows = 1
     bound = _pack(surf, "bound", 0.0, options, symmetry)
-    steady_opts = UVLMOptions(**{**asdict(options), "nu": options.nu})
-    wake = _pack(surf, "wake", 0.0, steady_opts, symmetry)
+    wake = _pack(surf, "wake", 0.0, options, symmetry, core0=surf[0].bound_core_sq)
     u_ind = _velocity(colloc, np.concatenate([bound, wake], axis=1))
     forces, moments, pj = [], [], []
     k = 0
@@ -959,5 +968,3 @@ def steady_solve(
         pj.append(dp)
     return _make_loads(0.0, surf, forces, moments, pj)
 
-
-_ = field  # dataclasses.field kept for subclasses' defaults

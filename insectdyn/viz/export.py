@@ -278,13 +278,14 @@ def _load_json(path: Path) -> FlightRecording:
 def record_scene(model: Any, rec: FlightRecording, options: Any = None):
     """Build the scene of ``rec`` into a command recorder; returns ``(commands, summary)``.
 
-    The animation is the last command and loops forever.
+    The animation (absent for a single frame) is the last command and loops forever.
     """
     from insectdyn.viz.meshcat_scene import build_scene, recording_visualizer
 
     vis, recorder = recording_visualizer()
     anim, summary = build_scene(vis, model, rec.t, rec.q, scene_frames(model, rec), options)
-    vis.set_animation(anim, play=True, repetitions=float("inf"))
+    if anim is not None:
+        vis.set_animation(anim, play=True, repetitions=float("inf"))
     return recorder.commands, summary
 
 
@@ -356,15 +357,21 @@ def export_html(
     ``model`` defaults to the recording's URDF, else the hawkmoth (``load_model()``). Returns the
     scene summary (frames, playback duration, colour limits).
     """
+    path = check_export_path(path)
+    rec = as_recording(result_or_trajectory)
+    commands, summary = record_scene(resolve_model(model, rec), rec, options)
+    path.write_text(static_html(commands, title))
+    return summary
+
+
+def check_export_path(path: str | Path) -> Path:
+    """An ``.html`` path in an existing folder."""
     path = Path(path)
     if path.suffix.lower() not in (".html", ".htm"):
         raise ParameterError(f"export: '{path}' must end in .html")
     if not path.parent.is_dir():
         raise ParameterError(f"export: folder '{path.parent}' does not exist")
-    rec = as_recording(result_or_trajectory)
-    commands, summary = record_scene(resolve_model(model, rec), rec, options)
-    path.write_text(static_html(commands, title))
-    return summary
+    return path
 
 
 def resolve_model(model: Any, rec: FlightRecording) -> Any:

@@ -48,6 +48,7 @@ BACKGROUND_TOP = (0.96, 0.96, 0.97)
 BACKGROUND_BOTTOM = (0.78, 0.80, 0.84)
 CAMERA_DIRECTION_G = (0.45, 1.0, 0.55)  # seen from the left, slightly ahead and above
 CAMERA_FOV_DEG = 75.0  # meshcat's default PerspectiveCamera (viewer/src/index.js)
+FORCE_ARROW_FRACTION = 0.6  # the largest force is drawn this fraction of the scene radius long
 
 # Layer name -> (panel key, value key) of the per-frame dicts: wings now, body panels later.
 SURFACE_LAYERS = {
@@ -90,7 +91,11 @@ class CommandRecorder:
 
 def recording_visualizer() -> tuple[meshcat.Visualizer, CommandRecorder]:
     """A meshcat visualiser whose commands are recorded (no server is started)."""
-    import meshcat
+    import warnings
+
+    with warnings.catch_warnings():  # meshcat 0.3.2 imports pyzmq's deprecated zmq.eventloop
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
 
     recorder = CommandRecorder()
     return meshcat.Visualizer(window=recorder), recorder
@@ -104,7 +109,7 @@ class SceneOptions:
     ``max_frames``: time-varying layers are subsampled to at most this many frames.
     ``pressure_limit`` (Pa), ``circulation_limit`` (m²/s): half-ranges of the diverging colour
     maps; ``None`` takes the largest magnitude in the data. ``force_scale`` (m/N): ``None`` draws
-    the largest force as long as the scene radius.
+    the largest force 0.6 scene radii long.
     """
 
     slow_motion: float = 50.0
@@ -114,6 +119,18 @@ class SceneOptions:
     force_scale: float | None = None
     show_path: bool = True
     show_ground: bool = True
+
+    def __post_init__(self) -> None:
+        from insectdyn.errors import ParameterError
+
+        if not (np.isfinite(self.slow_motion) and self.slow_motion > 0):
+            raise ParameterError(f"slow_motion: {self.slow_motion!r} must be > 0")
+        if not (isinstance(self.max_frames, int) and self.max_frames >= 2):
+            raise ParameterError(f"max_frames: {self.max_frames!r} must be an integer >= 2")
+        for name in ("pressure_limit", "circulation_limit", "force_scale"):
+            value = getattr(self, name)
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise ParameterError(f"{name}: {value!r} must be > 0 (or None for automatic)")
 
 
 @dataclass
@@ -606,7 +623,8 @@ def build_scene(
     """Add every layer for a trajectory and return ``(animation, summary)``.
 
     The caller sends the animation (``vis.set_animation(anim, play=True, repetitions=inf)``)
-    after the scene, as :func:`insectdyn.viz.export.record_scene` does.
+    after the scene, as :func:`insectdyn.viz.export.record_scene` does; a single-frame
+    trajectory is a still scene and its animation is ``None``.
     """
     opts = options or SceneOptions()
     t = np.asarray(t, dtype=float)
@@ -635,7 +653,7 @@ def build_scene(
     force_scale = opts.force_scale or _auto_force_scale(frames, radius)
     layers = add_frame_layers(root, frames, limits, force_scale)
     playback = (t[idx] - t[idx[0]]) * opts.slow_motion
-    anim = build_animation(moth, q[idx], playback, layers)
+    anim = build_animation(moth, q[idx], playback, layers) if len(idx) > 1 else None
     summary = SceneSummary(
         frame_indices=idx,
         duration=float(playback[-1]),
@@ -655,4 +673,4 @@ def _auto_force_scale(frames: Sequence[dict], radius: float) -> float | None:
     if not arrows:
         return None
     peak = max(float(np.max(np.linalg.norm(a[:, 1], axis=1))) for a in arrows)
-    return radius / peak if peak > 0.0 else 1.0
+    return FORCE_ARROW_FRACTION * radius / peak if peak > 0.0 else 1.0

@@ -26,7 +26,7 @@ EXIT_FAILURE = 1
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Register the ``view`` subcommand; its handler is :func:`run` (``args.func``)."""
+    """Register the ``view`` subcommand; its handler is :func:`run` (``args.handler``)."""
     p = subparsers.add_parser(
         "view",
         help="show a wingbeat in meshcat (or export a static HTML page)",
@@ -54,7 +54,7 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frames", default="120", help="at most this many animation frames")
     p.add_argument("--slow-motion", default="50",
                    help="playback seconds per simulated second (default 50)")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, handler=run)  # insectdyn.cli dispatches on ``handler``
 
 
 def parse_speed(text: str) -> float:
@@ -96,6 +96,16 @@ def _positive(name: str, text: str, kind: type) -> Any:
     return value
 
 
+def _frames(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 2:
+        raise ParameterError(f"frames: '{text}' must be an integer >= 2")
+    return value
+
+
 def simulated_wingbeat(model: Any, speed: float, aero: str) -> Any:
     """Trim at ``speed`` and simulate one wingbeat from the trimmed state with ``aero``.
 
@@ -103,19 +113,17 @@ def simulated_wingbeat(model: Any, speed: float, aero: str) -> Any:
     flown with the chosen model. The result's ``wrenches`` give the force arrows, and its
     ``aero_frames`` (when the model records them) the pressure and wake layers.
     """
-    import insectdyn
     from insectdyn.errors import ConvergenceError
+    from insectdyn.flight.simulate import simulate
+    from insectdyn.flight.trim import trim
 
-    trim = getattr(insectdyn, "trim", None)
-    if trim is None:  # before the top-level export exists
-        from insectdyn.flight.trim import trim
     trimmed = trim(model, speed, aero="qs")
     if not trimmed.converged:
         raise ConvergenceError(
             f"trim at {speed:g} m/s did not converge (residual {trimmed.residual:.3g})"
         )
     try:
-        return insectdyn.simulate(model, trimmed.kinematics, aero=aero, x0=trimmed.x0)
+        return simulate(model, trimmed.kinematics, aero=aero, x0=trimmed.x0)
     except ImportError as exc:
         raise ParameterError(f"aero: '{aero}' is not available in this build ({exc})") from exc
 
@@ -145,16 +153,18 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from insectdyn.viz.export import as_recording, load_recording
+    from insectdyn.viz.export import as_recording, check_export_path, load_recording
     from insectdyn.viz.meshcat_scene import SceneOptions
 
     speed = parse_speed(str(args.speed))
     aero = parse_aero(str(args.aero))
     port = parse_port(args.port)
     options = SceneOptions(
-        max_frames=_positive("frames", args.frames, int),
+        max_frames=_frames(args.frames),
         slow_motion=_positive("slow_motion", args.slow_motion, float),
     )
+    if args.export is not None:
+        check_export_path(args.export)  # before any simulation
     if args.result is not None:
         rec = load_recording(args.result)
         model = _load_model(args.urdf, rec)
@@ -185,6 +195,7 @@ def _scales(summary: Any) -> str:
 def _serve(rec: Any, model: Any, port: int | None, options: Any, open_browser: bool) -> int:
     from insectdyn.viz import show
 
+    _stop_on_signals()
     viewer = show(rec, model, port=port, search_port=port is None, options=options,
                   open_browser=open_browser)
     try:
@@ -198,6 +209,21 @@ def _serve(rec: Any, model: Any, port: int | None, options: Any, open_browser: b
         return 0
     finally:
         viewer.stop()
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def _stop_on_signals() -> None:
+    """Ctrl-C and SIGTERM both end the loop through ``finally`` (the server is stopped), even
+    when SIGINT was inherited as ignored (a background job of a non-interactive shell)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, _raise_interrupt)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,9 +20,11 @@ from insectdyn.viz import export_html
 from insectdyn.viz.export import FlightRecording, load_recording, save_recording
 from insectdyn.viz.meshcat_scene import (
     CIRCULATION_CMAP,
+    FORCE_ARROW_FRACTION,
     PRESSURE_CMAP,
     SceneOptions,
     arrow_lines,
+    force_arrows_from_wrenches,
     frame_subset,
     map_colors,
     quad_mesh,
@@ -148,10 +150,10 @@ def test_quasi_steady_shows_force_arrows_instead_of_wakes(qs_page, qs_recording)
     np.testing.assert_allclose(
         verts[:, 1], arrows[:, 0] + summary.force_scale * arrows[:, 1], atol=F32_TOL
     )  # to origin + scale * F
-    # auto scale: the largest force is drawn as long as the scene radius
+    # auto scale: the largest force is drawn a set fraction of the scene radius long
     peak = max(np.linalg.norm(f["force_arrows"][:, 1], axis=1).max()
                for f in qs_recording.aero_frames)
-    assert summary.force_scale * peak == pytest.approx(summary.radius)
+    assert summary.force_scale * peak == pytest.approx(FORCE_ARROW_FRACTION * summary.radius)
 
 
 def visible_at(track: dict, time: float) -> bool:
@@ -282,3 +284,75 @@ def test_bad_inputs_name_the_field(tmp_path, uvlm_recording, fixture_model):
         export_html(uvlm_recording, tmp_path / "x.png", fixture_model)
     with pytest.raises(ParameterError, match="result_or_trajectory"):
         export_html(object(), tmp_path / "x.html", fixture_model)
+
+
+def test_force_arrows_lie_on_the_line_of_action(fixture_model, uvlm_recording):
+    """A force f applied at r0 (joint frame) is the wrench (f, r0 × f); its arrow must start on
+    the line r0 + s f, at the point nearest the joint origin, and point along R f."""
+    import pinocchio as pin
+
+    m = fixture_model.pin_model
+    q = uvlm_recording.q[5]
+    jid = m.getJointId("left_sweep")
+    r0, f = np.array([0.003, 0.02, 0.0]), np.array([0.001, -0.002, 0.01])
+    wrenches = np.zeros((1, m.njoints, 6))
+    wrenches[0, jid] = np.r_[f, np.cross(r0, f)]
+    (arrows,) = force_arrows_from_wrenches(m, q[None], wrenches)
+    assert arrows.shape == (1, 2, 3)  # joints without force get no arrow
+    data = m.createData()
+    pin.forwardKinematics(m, data, q)
+    M = data.oMi[jid]
+    np.testing.assert_allclose(arrows[0, 1], M.rotation @ f, rtol=1e-12)
+    p_local = M.actInv(arrows[0, 0])
+    np.testing.assert_allclose(np.cross(p_local - r0, f), 0.0, atol=1e-17)
+    assert abs(p_local @ f) < 1e-17
+
+
+def test_wrenches_without_layers_give_force_arrows(tmp_path, uvlm_recording, fixture_model):
+    m = fixture_model.pin_model
+    wrenches = np.zeros((len(uvlm_recording.t), m.njoints, 6))
+    wrenches[:, m.getJointId("left_sweep"), 2] = 0.01
+    rec = FlightRecording(uvlm_recording.t, uvlm_recording.q, wrenches=wrenches)
+    back = load_recording(save_recording(tmp_path / "w.npz", rec))
+    np.testing.assert_array_equal(back.wrenches, wrenches)
+    summary = export_html(back, tmp_path / "w.html", fixture_model)
+    assert list(summary.layers) == ["forces"]
+    objects = scene_objects(decode_page((tmp_path / "w.html").read_text()))
+    assert sum("/forces/" in p for p in objects) == len(uvlm_recording.t)
+
+
+def test_body_pressure_layer_is_ready(tmp_path, uvlm_recording, fixture_model):
+    """The later body panel method plugs in as ``body_panels``/``body_pressure``: same mesh
+    and colour map as the wings, one colour range for both."""
+    body = np.array([[[-0.02, -0.004, 0.004], [0.02, -0.004, 0.004],
+                      [0.02, 0.004, 0.004], [-0.02, 0.004, 0.004]]])
+    frames = [{**f, "body_panels": body + q[:3], "body_pressure": np.array([-90.0])}
+              for f, q in zip(uvlm_recording.aero_frames, uvlm_recording.q, strict=True)]
+    rec = FlightRecording(uvlm_recording.t, uvlm_recording.q, frames)
+    summary = export_html(rec, tmp_path / "b.html", fixture_model)
+    assert summary.pressure_limit == pytest.approx(90.0)  # the body's peak exceeds the wings'
+    objects = scene_objects(decode_page((tmp_path / "b.html").read_text()))
+    mesh = objects["/meshcat/insectdyn/body_pressure/f0002/s0"]
+    attrs = buffer_attributes(mesh)
+    np.testing.assert_allclose(f32(attrs["position"]), (body + rec.q[2, :3]).reshape(-1, 3),
+                               atol=F32_TOL)
+    np.testing.assert_allclose(f32(attrs["color"]),
+                               np.repeat(map_colors([-1.0], 1.0, PRESSURE_CMAP), 4, axis=0),
+                               atol=COLOR_TOL)
+    assert len(summary.layers["body_pressure"]) == len(rec.t)
+
+
+def test_single_frame_is_a_still_scene(tmp_path, uvlm_recording, fixture_model):
+    rec = FlightRecording(uvlm_recording.t[:1], uvlm_recording.q[:1],
+                          uvlm_recording.aero_frames[:1])
+    export_html(rec, tmp_path / "one.html", fixture_model)
+    commands = decode_page((tmp_path / "one.html").read_text())
+    assert not any(c["type"] == "set_animation" for c in commands)
+    assert "/meshcat/insectdyn/wing_pressure/f0000/s0" in scene_objects(commands)
+
+
+@pytest.mark.parametrize("bad", [{"slow_motion": 0.0}, {"max_frames": 1},
+                                 {"pressure_limit": -1.0}, {"force_scale": float("nan")}])
+def test_scene_options_are_checked(bad):
+    with pytest.raises(ParameterError, match=f"^{next(iter(bad))}:"):
+        SceneOptions(**bad)

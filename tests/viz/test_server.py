@@ -150,7 +150,8 @@ def saved_run(tmp_path_factory, uvlm_recording, fixture_urdf) -> Path:
     return save_recording(tmp_path_factory.mktemp("run") / "run.npz", rec)
 
 
-def test_cli_ctrl_c_stops_the_server(saved_run):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_cli_ctrl_c_stops_the_server(saved_run, sig):
     port = free_port_pair()
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen(
@@ -163,7 +164,7 @@ def test_cli_ctrl_c_stops_the_server(saved_run):
         assert f"http://{HOST}:{port}/static/" in line, line or proc.stderr.read()
         server_pid = int(line.split("server pid ")[1].split(";")[0])
         assert fetch(f"http://{HOST}:{port}/static/")
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         assert proc.wait(timeout=30) == 0
     finally:
         if proc.poll() is None:
@@ -186,6 +187,14 @@ def one_error_line(capsys, field: str) -> str:
     assert len(err) == 1, err
     assert err[0].startswith(f"insectdyn view: error: {field}:"), err[0]
     return err[0]
+
+
+def test_insectdyn_cli_has_view(capsys, tmp_path):
+    """Wired into the ``insectdyn`` command: bad input is one line and status 2 there too."""
+    from insectdyn.cli import main
+
+    assert main(["view", "--result", str(tmp_path / "nope.npz"), "--no-browser"]) == 2
+    one_error_line(capsys, "result")
 
 
 def test_cli_missing_result_file(capsys, tmp_path):

@@ -1,0 +1,82 @@
+"""``insectdyn trim | stability | floquet``: one flight speed from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from insectdyn.errors import ConvergenceError
+
+
+def _trimmed(args: argparse.Namespace):
+    from insectdyn.flight.trim import trim
+    from insectdyn.model import load_model
+
+    model = load_model(args.urdf, args.params)
+    tr = trim(model, args.speed, aero=args.aero, method=getattr(args, "method", "periodic"),
+              n_steps=args.steps)
+    if not tr.converged:
+        raise ConvergenceError(f"trim at {args.speed:g} m/s did not converge: residual "
+                               f"{tr.residual:.3g} after {tr.iterations} iterations")
+    return model, tr
+
+
+def _print(args: argparse.Namespace, data: dict, lines: list[str]) -> None:
+    print(json.dumps(data, indent=2, default=str) if args.json else "\n".join(lines))
+
+
+def cmd_trim(args: argparse.Namespace) -> int:
+    _, tr = _trimmed(args)
+    fm = tr.x0.flight_mechanics()
+    _print(args, tr.to_dict(), [
+        f"trim at {tr.speed:g} m/s ({tr.aero}, {tr.method}): converged, residual "
+        f"{tr.residual:.2e}, {tr.iterations} iterations",
+        f"  f = {tr.frequency_hz:.3f} Hz, phi_mean = {tr.phi_mean_deg:.3f} deg, "
+        f"alpha_mean = {tr.alpha_mean_deg:.3f} deg",
+        f"  x0: u = {fm['u']:.4f} m/s, w = {fm['w']:.4f} m/s, q = {fm['q']:.4f} rad/s, "
+        f"theta = {fm['theta'] * 57.29578:.3f} deg"])
+    return 0
+
+
+def cmd_stability(args: argparse.Namespace) -> int:
+    from insectdyn.flight.stability import stability
+
+    model, tr = _trimmed(args)
+    st = stability(model, tr, aero=args.aero)
+    lines = [f"stability at {tr.speed:g} m/s ({st.aero}):"]
+    for m in st.modes:
+        lam = m.eigenvalue
+        lines.append(f"  {m.name:18s} lambda+ = {lam.real:+.4f} {lam.imag:+.4f}i  "
+                     f"{'stable' if m.stable else 'UNSTABLE'}")
+    _print(args, st.to_dict(), lines)
+    return 0
+
+
+def cmd_floquet(args: argparse.Namespace) -> int:
+    from insectdyn.flight.stability import floquet, stability
+
+    model, tr = _trimmed(args)
+    st = stability(model, tr, aero=args.aero)
+    fl = floquet(model, tr, aero=args.aero, averaged=st)
+    lines = [f"Floquet at {tr.speed:g} m/s ({fl.aero}): exponent per wingbeat | averaged A+"]
+    for pair in fl.comparison.pairs:
+        lines.append(f"  {pair.floquet:.4f} | {pair.averaged:.4f}")
+    _print(args, fl.to_dict(), lines)
+    return 0
+
+
+def add_parser(sub) -> None:
+    for name, handler, text in (
+            ("trim", cmd_trim, "trim at one speed (periodic orbit by default)"),
+            ("stability", cmd_stability, "cycle-averaged stability (A+, modes) at one speed"),
+            ("floquet", cmd_floquet, "Floquet analysis of the trimmed orbit at one speed")):
+        p = sub.add_parser(name, help=text)
+        p.add_argument("--speed", type=float, default=0.0, help="flight speed, m/s (0-4)")
+        p.add_argument("--aero", default="qs", help="aerodynamic model (qs)")
+        p.add_argument("--steps", type=int, default=80, help="RK4 steps per wingbeat")
+        p.add_argument("--json", action="store_true", help="print JSON")
+        p.add_argument("--urdf", default=None, help="insect URDF (default: hawkmoth)")
+        p.add_argument("--params", default=None, help="parameter file (default: hawkmoth)")
+        if name == "trim":
+            p.add_argument("--method", default="periodic", choices=("periodic", "averaged"))
+        p.set_defaults(handler=handler)

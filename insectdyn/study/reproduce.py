@@ -1,0 +1,190 @@
+"""The paper's study as one command: trim, stability and Floquet at 0–4 m/s, side by side with
+the paper's Tables 1–2 and Fig. 3.
+
+Each (speed, aerodynamic model) task writes ``tasks/<aero>_<speed>.json`` when it finishes; a rerun
+skips finished tasks, so an interrupted study resumes. The report (Markdown, CSV, JSON, PNG) is
+rebuilt from the task files.
+
+The paper compares wings alone with wings plus a body panel method. The body panel method is not
+part of insectdyn yet, so the "with body" column holds the paper's numbers only; our rows are the
+wings-only model named by ``aero``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from insectdyn.errors import ParameterError
+from insectdyn.flight.modes import PAPER_TABLE2, paper_table2_eigenvalues
+from insectdyn.flight.stability import floquet, stability
+from insectdyn.flight.trim import trim
+from insectdyn.model.urdf import InsectModel
+from insectdyn.viz.figures import PAPER_TABLE1, eigenvalue_map, trim_table_plot
+
+SPEEDS = (0.0, 1.0, 2.0, 3.0, 4.0)
+
+
+def _task_path(out: Path, aero: str, speed: float) -> Path:
+    return out / "tasks" / f"{aero}_{speed:.2f}.json"
+
+
+def run_task(model: InsectModel, speed: float, aero: str, n_steps: int) -> dict[str, Any]:
+    """Trim, cycle-averaged stability and Floquet analysis at one speed."""
+    tr = trim(model, speed, aero=aero, n_steps=n_steps)
+    out: dict[str, Any] = {"speed": speed, "aero": aero, "trim": tr.to_dict()}
+    if not tr.converged:
+        out["error"] = f"trim did not converge (residual {tr.residual:.3g})"
+        return out
+    st = stability(model, tr, aero=aero)
+    fl = floquet(model, tr, aero=aero, averaged=st)
+    out["stability"] = st.to_dict()
+    out["floquet"] = fl.to_dict()
+    return out
+
+
+def run_study(model: InsectModel, out: str | Path, aero: str = "qs",
+              speeds: Sequence[float] = SPEEDS, n_steps: int = 80,
+              progress: bool = True) -> dict[str, Any]:
+    """Run (or resume) the study and write the report into ``out``; returns the summary."""
+    out = Path(out)
+    (out / "tasks").mkdir(parents=True, exist_ok=True)
+    if aero not in ("qs",):
+        raise ParameterError(f"aero: {aero!r}; the study's trim takes 'qs' (allowed: qs)")
+    results = []
+    bar = tqdm(speeds, desc=f"study ({aero})", unit="speed", disable=not progress)
+    for speed in bar:
+        path = _task_path(out, aero, speed)
+        if path.is_file():
+            results.append(json.loads(path.read_text()))
+            continue
+        bar.set_postfix_str(f"{speed:g} m/s")
+        result = run_task(model, float(speed), aero, n_steps)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(result, indent=1))
+        tmp.replace(path)  # atomic: a killed run never leaves a half-written task
+        results.append(result)
+    return write_report(results, out)
+
+
+def _complexes(pairs) -> list[complex]:
+    return [complex(a, b) for a, b in pairs]
+
+
+def _all_eigenvalues(result: dict[str, Any]) -> list[complex]:
+    A = np.array(result["stability"]["a_plus"])
+    return list(np.linalg.eigvals(A))
+
+
+def write_report(results: list[dict[str, Any]], out: Path) -> dict[str, Any]:
+    """Table 1 and Table 2 analogues (Markdown, CSV), Fig. 3 analogue (PNG), summary JSON."""
+    rows = []
+    for r in results:
+        t = r["trim"]
+        paper = next((p for p in PAPER_TABLE1 if not p["body"] and p["u_e"] == r["speed"]), None)
+        paper_b = next((p for p in PAPER_TABLE1 if p["body"] and p["u_e"] == r["speed"]), None)
+        modes = r.get("stability", {}).get("modes", [])
+        rows.append({
+            "u_e": r["speed"], "f_hz": t["frequency_hz"], "phi_mean_deg": t["phi_mean_deg"],
+            "alpha_mean_deg": t["alpha_mean_deg"], "residual": t["residual"],
+            "converged": t["converged"], "body": False,
+            "paper_f_hz": paper and paper["f_hz"], "paper_phi_mean_deg": paper and
+            paper["phi_mean_deg"], "paper_alpha_mean_deg": paper and paper["alpha_mean_deg"],
+            "paper_body_f_hz": paper_b and paper_b["f_hz"],
+            "paper_body_phi_mean_deg": paper_b and paper_b["phi_mean_deg"],
+            "paper_body_alpha_mean_deg": paper_b and paper_b["alpha_mean_deg"],
+            "modes": "; ".join(f"{m['name']} ({'stable' if m['stable'] else 'unstable'})"
+                               for m in modes) or r.get("error", ""),
+        })
+    _write_table1(rows, out)
+    cases = []
+    for r in results:
+        if "stability" not in r:
+            continue
+        case = {"u_e": r["speed"], "without_body": _all_eigenvalues(r),
+                "third": _complexes(r["floquet"]["floquet"]["exponents_per_period"])}
+        cases.append(case)
+    figures = {}
+    if cases:
+        figures["eigenvalue_map"] = str(eigenvalue_map(
+            cases, out / "fig3_eigenvalues.png", third_label="Floquet exponents per wingbeat",
+            title="A⁺ eigenvalues (quasi-steady wings) and Floquet exponents"))
+    figures["trim"] = str(trim_table_plot(
+        [{k: row[k] for k in ("u_e", "f_hz", "phi_mean_deg", "alpha_mean_deg", "body")}
+         for row in rows if row["converged"]], out / "table1_trim.png"))
+    table2 = _write_table2(results, out)
+    summary = {"rows": rows, "table2": table2, "figures": figures, "tasks": results}
+    (out / "results.json").write_text(json.dumps(summary, indent=1, default=str))
+    return summary
+
+
+def _fmt(x: Any, nd: int = 2) -> str:
+    return "–" if x is None else f"{x:.{nd}f}"
+
+
+def _write_table1(rows: list[dict[str, Any]], out: Path) -> None:
+    with (out / "table1.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    lines = ["# Table 1 — trimmed flight parameters", "",
+             "Ours: hawkmoth, quasi-steady wings, periodic-orbit trim (no body aerodynamics). "
+             "Paper: ICAS 2016 Table 1, without (with) body aerodynamics.", "",
+             "| u_e m/s | f Hz ours | f Hz paper | φ̄ deg ours | φ̄ deg paper | ᾱ deg ours | "
+             "ᾱ deg paper | residual | modes (ours) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r['u_e']:.1f} | {_fmt(r['f_hz'])} | {_fmt(r['paper_f_hz'])} "
+            f"({_fmt(r['paper_body_f_hz'])}) | {_fmt(r['phi_mean_deg'])} | "
+            f"{_fmt(r['paper_phi_mean_deg'])} ({_fmt(r['paper_body_phi_mean_deg'])}) | "
+            f"{_fmt(r['alpha_mean_deg'])} | {_fmt(r['paper_alpha_mean_deg'])} "
+            f"({_fmt(r['paper_body_alpha_mean_deg'])}) | {r['residual']:.1e} | {r['modes']} |")
+    (out / "table1.md").write_text("\n".join(lines) + "\n")
+
+
+def _write_table2(results: list[dict[str, Any]], out: Path) -> dict[str, Any]:
+    """Eigenvectors at 4 m/s (δΘ = 1), ours beside the paper's."""
+    r4 = next((r for r in results if r["speed"] == 4.0 and "stability" in r), None)
+    if r4 is None:
+        return {}
+    ours = [(m["name"], m["eigenvalue"], m["eigenvector"]) for m in r4["stability"]["modes"]]
+    paper = paper_table2_eigenvalues(with_body=False)
+    lines = ["# Table 2 — eigenvectors at 4.0 m/s (δΘ = 1)", "",
+             "Ours (quasi-steady wings, no body) beside the paper's Table 2 without body "
+             "aerodynamics. The paper's columns are read by their δq⁺ = λ⁺ row "
+             "(see insectdyn.flight.modes.PAPER_TABLE2).", "",
+             "| mode (ours) | λ⁺ | δu⁺ | δw⁺ | δq⁺ | δΘ |", "|---|---|---|---|---|---|"]
+
+    def c(z) -> str:
+        z = complex(*z) if isinstance(z, list | tuple) else complex(z)
+        return f"{z.real:.4f}" if abs(z.imag) < 1e-12 else f"{z.real:.4f} ± {abs(z.imag):.4f}i"
+
+    for name, lam, vec in ours:
+        lines.append(f"| {name} | {c(lam)} | " + " | ".join(c(x) for x in vec) + " |")
+    lines += ["", "| mode (paper) | λ⁺ | δu⁺ | δw⁺ | δq⁺ | δΘ |", "|---|---|---|---|---|---|"]
+    for col in PAPER_TABLE2["columns"].values():
+        vec = col["without_body"]
+        lines.append(f"| {col['kind']} | {c(vec[2])} | " + " | ".join(c(x) for x in vec) + " |")
+    (out / "table2.md").write_text("\n".join(lines) + "\n")
+    return {"ours": [{"name": n, "eigenvalue": lam, "eigenvector": v} for n, lam, v in ours],
+            "paper_eigenvalues": {k: [v.real, v.imag] for k, v in paper.items()}}
+
+
+def check_speeds(speeds: Sequence[float]) -> list[float]:
+    out = []
+    for s in speeds:
+        if not (isinstance(s, int | float) and math.isfinite(s) and 0 <= s <= 4):
+            raise ParameterError(f"speeds: {s!r} out of allowed range [0, 4] m/s")
+        out.append(float(s))
+    return out
+
+
+__all__ = ["SPEEDS", "check_speeds", "run_study", "run_task", "write_report"]

@@ -1,0 +1,42 @@
+"""The study command: outputs, resume, CLI errors."""
+
+import json
+
+import pytest
+
+from insectdyn.cli import main
+
+
+def test_reproduce_writes_results_and_resumes(tmp_path, capsys):
+    out = tmp_path / "res"
+    assert main(["reproduce", "--out", str(out), "--speeds", "0", "4", "--quiet"]) == 0
+    for name in ("table1.md", "table1.csv", "table2.md", "fig3_eigenvalues.png",
+                 "table1_trim.png", "results.json"):
+        assert (out / name).is_file(), name
+    data = json.loads((out / "results.json").read_text())
+    assert [r["u_e"] for r in data["rows"]] == [0.0, 4.0]
+    # resume: a finished task is read back, not recomputed
+    task = out / "tasks" / "qs_0.00.json"
+    marker = json.loads(task.read_text())
+    marker["trim"]["frequency_hz"] = 99.0
+    task.write_text(json.dumps(marker))
+    assert main(["reproduce", "--out", str(out), "--speeds", "0", "--quiet"]) == 0
+    assert json.loads((out / "results.json").read_text())["rows"][0]["f_hz"] == 99.0
+
+
+@pytest.mark.parametrize("argv, text", [
+    (["trim", "--speed", "-1"], "speed"),
+    (["trim", "--aero", "cfd"], "aero"),
+    (["reproduce", "--speeds", "7"], "speeds"),
+    (["info", "--params", "/nonexistent.toml"], "not found"),
+])
+def test_cli_bad_input_one_line(argv, text, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and text in err[0] and "Traceback" not in err[0]
+
+
+def test_cli_trim_json(capsys):
+    assert main(["trim", "--speed", "2", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["converged"] and d["residual"] < 1e-8
