@@ -354,11 +354,12 @@ def run_insectdyn(
     run_prescribed(lattices, motion, dt_s, 3, **kwargs)
     warmup_s = time.perf_counter() - t0
 
-    times = []
+    times, cpu_times = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         result = run_prescribed(lattices, motion, dt_s, n_steps, **kwargs)
         times.append(time.perf_counter() - t0)
+        cpu_times.append(time.process_time() - c0)
     run_s = float(np.median(times))
 
     force = np.asarray(result.force, dtype=float)  # (n, n_lattices, 3), inertial
@@ -382,6 +383,7 @@ def run_insectdyn(
         "run_s": run_s,
         "run_s_min": min(times),
         "run_s_all": times,
+        "run_cpu_s": float(np.median(cpu_times)),
         "per_step_s": run_s / n_steps,
         "per_cycle_s": run_s / cycles,
         "wake_rings_end": _wake_ring_count(result, lattices[0].ns, len(lattices))
@@ -435,6 +437,7 @@ def summarise(case: Case, args, ptera: dict, runs: list[dict], kin_error: float)
                 "insectdyn_symmetry": ours["symmetry"],
                 "ratio_wall": ptera["run_s"] / ours["run_s"],
                 "ratio_per_step": ptera["per_step_s"] / ours["per_step_s"],
+                "ratio_cpu": ptera["run_cpu_s"] / ours["run_cpu_s"],
                 "thrust_rel_diff": relative(o_mean["thrust_N"], p_mean["thrust_N"]),
                 "lift_rel_diff": relative(o_mean["lift_N"], p_mean["lift_N"]),
                 "thrust_rel_diff_per_wing": [
@@ -521,6 +524,7 @@ def print_table(record: dict) -> None:
             ("wall (run, median)", "run_s", 1.0, "s"),
             ("per step", "per_step_s", 1e3, "ms"),
             ("per cycle", "per_cycle_s", 1.0, "s"),
+            ("CPU time (run)", "run_cpu_s", 1.0, "s"),
         ):
             print(
                 f"  {label + ' [' + unit + ']':22s}{p[key] * scale:14.3f}"

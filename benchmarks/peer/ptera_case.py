@@ -256,7 +256,9 @@ def run_case(
         unsteady_problem=problem
     )
     t1 = time.perf_counter()
+    c1 = time.process_time()
     solver.run(prescribed_wake=prescribed_wake, calculate_streamlines=False, show_progress=False)
+    c2 = time.process_time()
     t2 = time.perf_counter()
 
     forces_g, normal_g = per_step_wing_forces(solver)
@@ -283,6 +285,7 @@ def run_case(
         "max_wake_rows": max_wake_rows,
         "setup_s": t1 - t0,
         "run_s": run_s,
+        "run_cpu_s": c2 - c1,
         "per_step_s": run_s / num_steps,
         "per_cycle_s": run_s / cycles,
         "wake_rings_end": int(solver.list_num_wake_vortices[-1]),

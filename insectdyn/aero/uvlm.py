@@ -97,6 +97,11 @@ class UVLMOptions:
         lev_suction: add the leading-edge suction analogy force (see :func:`_panel_loads`).
         wake_max_age: drop wake rings older than this (s); None keeps the whole wake.  The
             far-wake treatment: with it the cost per step stays flat.
+        shed_offset_fraction: the shedding line (trailing leg of the trailing-edge rings, where
+            the newest wake row starts) lies ``f (V_inf - v_TE) dt`` behind the trailing edge,
+            in [0, 1]; K&P sec. 13.8 place the latest shed vortex at 0.2-0.3 of the distance
+            travelled in one step.  With f = 0.25 and a step of one panel chord this is the
+            lattice's quarter-panel ring; unlike a fixed quarter panel it converges as dt -> 0.
         min_shed_ratio, max_shed_ratio: allowed range of the trailing-edge displacement per
             step in mean panel chords (module docstring).
         max_induced_speed_ratio: a wake vertex faster than this times the fastest panel speed
@@ -113,6 +118,7 @@ class UVLMOptions:
     squire_a1: float = 1e-4
     lev_suction: bool = False
     wake_max_age: float | None = None
+    shed_offset_fraction: float = 0.25
     min_shed_ratio: float = 0.02
     max_shed_ratio: float = 10.0
     max_induced_speed_ratio: float = 1e3
@@ -136,6 +142,11 @@ class UVLMOptions:
             raise ParameterError(
                 f"UVLMOptions.min_shed_ratio ({self.min_shed_ratio}) must be < max_shed_ratio "
                 f"({self.max_shed_ratio})"
+            )
+        v = self.shed_offset_fraction
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= 1.0):
+            raise ParameterError(
+                f"UVLMOptions.shed_offset_fraction must be in [0, 1], got {v!r}"
             )
         v = self.squire_a1
         if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= 1e-2):
@@ -328,6 +339,8 @@ class _Surface:
         rv = lat.ring_vertices
         self.loc_bound_mid = flat(0.5 * (rv[:-1, :-1] + rv[:-1, 1:]))  # bound-vortex midpoints
         self.loc_rings = np.ascontiguousarray(rv)
+        self.loc_te = np.ascontiguousarray(c[-1])
+        self.te_cols = (self.nc - 1) * self.ns + np.arange(self.ns)
         self.dc = dc.ravel()
         self.db = db.ravel()
         self.area = lat.areas.ravel().copy()
@@ -355,8 +368,13 @@ class _Surface:
         self.pressure_jump = np.zeros((self.nc, self.ns))
 
     # --------------------------------------------------------------- pose
-    def place(self, pose: Pose) -> None:
-        """Inertial geometry at ``pose`` (R, p, omega, v)."""
+    def place(self, pose: Pose, shed_offset: np.ndarray | None = None) -> None:
+        """Inertial geometry at ``pose`` (R, p, omega, v).
+
+        ``shed_offset`` (3,) or (ns+1, 3), inertial: the shedding line (the trailing leg of the
+        trailing-edge rings) is put at ``trailing edge + shed_offset``; None keeps the
+        lattice's quarter-panel position (steady solutions).
+        """
         R, p, omega, v = pose
         self.R, self.p, self.omega, self.v = R, p, omega, v
         self.colloc = self.loc_colloc @ R.T + p
@@ -366,10 +384,32 @@ class _Surface:
         self.bound_mid = self.loc_bound_mid @ R.T + p
         self.rings = np.ascontiguousarray(self.loc_rings @ R.T + p)
         self.v_colloc = v + np.cross(omega, self.colloc - p)
+        self.a_te = None
+        if shed_offset is not None:
+            self.rings[-1] = self.te_points(R, p) + shed_offset
+            shed_local = (self.rings[-1] - p) @ R
+            grid = np.ascontiguousarray(np.stack([self.loc_rings[-2], shed_local]))
+            # Own influence of the trailing-edge rings with the moved trailing leg (local frame).
+            self.a_te = kernels.ring_influence_matrix(
+                self.loc_colloc, self.loc_normals, grid, self.sign, self.bound_core_sq, False
+            )
 
     def te_points(self, R: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Shedding line (the trailing-edge ring row's trailing leg) at pose (R, p)."""
-        return self.loc_rings[-1] @ R.T + p
+        """Trailing-edge corner points at pose (R, p)."""
+        return self.loc_te @ R.T + p
+
+    def te_velocity(self, pose: Pose) -> np.ndarray:
+        """Velocity (ns+1, 3) of the trailing-edge corners."""
+        R, p, omega, v = pose
+        return v + np.cross(omega, self.te_points(R, p) - p)
+
+    def own_matrix(self) -> np.ndarray:
+        """Own influence matrix with the current trailing-edge rings."""
+        if self.a_te is None:
+            return self.a_own
+        a = self.a_own.copy()
+        a[:, self.te_cols] = self.a_te
+        return a
 
     # --------------------------------------------------------------- wake
     def _grow(self) -> None:
@@ -652,8 +692,9 @@ class UVLMSolver:
         self._check_shedding(poses, dt, vinf, n, t)
         if self.time is not None:
             self._convect(dt, n, t)
+        f_shed = self.options.shed_offset_fraction
         for s, pose in zip(self._surf, poses, strict=True):
-            s.place(pose)
+            s.place(pose, f_shed * (vinf - s.te_velocity(pose)) * dt)
             s.shed(t)
             s.truncate(t, self.options.wake_max_age)
         wake_soa = _pack(self._surf, "wake", t, self.options, self.symmetry)
@@ -737,8 +778,7 @@ class UVLMSolver:
             k += s.n
         b = np.concatenate(rhs)
         if self._lu is not None:
-            a = self._surf[0].a_own
-            gam = scipy.linalg.lu_solve(self._lu, b, check_finite=False)
+            gam, a = self._solve_single(b)
         else:
             a = self._full_matrix()
             gam = scipy.linalg.solve(a, b, check_finite=False)
@@ -750,6 +790,21 @@ class UVLMSolver:
             )
         for s, lo in zip(self._surf, self._offsets[:-1], strict=True):
             s.gamma = gam[lo : lo + s.n].reshape(s.nc, s.ns)
+
+    def _solve_single(self, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One lattice: reuse the LU of the rigid-lattice matrix ``A0``.  Only the ns columns of
+        the trailing-edge rings change (their trailing leg is the moving shedding line), so
+        ``A = A0 + D E^T`` with ``E`` selecting those columns and the Woodbury identity gives
+        ``A^-1 b = y - Z (I + E^T Z)^-1 E^T y``, ``y = A0^-1 b``, ``Z = A0^-1 D``."""
+        s = self._surf[0]
+        y = scipy.linalg.lu_solve(self._lu, b, check_finite=False)
+        if s.a_te is None:
+            return y, s.a_own
+        d = s.a_te - s.a_own[:, s.te_cols]
+        z = scipy.linalg.lu_solve(self._lu, d, check_finite=False)
+        small = np.eye(s.ns) + z[s.te_cols]
+        gam = y - z @ np.linalg.solve(small, y[s.te_cols])
+        return gam, s.own_matrix()
 
     def _full_matrix(self) -> np.ndarray:
         """Influence matrix of all lattices (cached own blocks, rebuilt cross/image blocks)."""
@@ -790,7 +845,7 @@ def _assemble(surfaces: Sequence[_Surface], offsets: np.ndarray, symmetry: bool,
         for j, sj in enumerate(surfaces):
             rj = slice(offsets[j], offsets[j + 1])
             if i == j and own_cached:
-                a[ri, rj] = si.a_own
+                a[ri, rj] = si.own_matrix()
             else:
                 a[ri, rj] = kernels.ring_influence_matrix(
                     si.colloc, si.normals, sj.rings, sj.sign, sj.bound_core_sq, False

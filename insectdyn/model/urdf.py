@@ -111,11 +111,11 @@ def wing_triangles(planform: WingPlanform, thickness: float, side: str) -> np.nd
 # ---------------------------------------------------------------------------- URDF text
 
 
-def _inertial(mp: MassProperties, com_offset=np.zeros(3)) -> str:
+def _inertial(mp: MassProperties) -> str:
     I = mp.inertia
     return (
         "    <inertial>\n"
-        f'      <origin xyz="{_vec(mp.com - com_offset)}" rpy="0 0 0"/>\n'
+        f'      <origin xyz="{_vec(mp.com)}" rpy="0 0 0"/>\n'
         f'      <mass value="{_f(mp.mass)}"/>\n'
         f'      <inertia ixx="{_f(I[0, 0])}" ixy="{_f(I[0, 1])}" ixz="{_f(I[0, 2])}" '
         f'iyy="{_f(I[1, 1])}" iyz="{_f(I[1, 2])}" izz="{_f(I[2, 2])}"/>\n'
@@ -287,8 +287,9 @@ def _check_joints(model: pin.Model, path: Path) -> None:
         for j in WING_JOINTS:
             name = joint_name(side, j)
             if not model.existJointName(name):
+                required = ", ".join(joint_name(s, w) for s in SIDES for w in WING_JOINTS)
                 raise ParameterError(f"{path}: joint '{name}' missing (required wing joints: "
-                                     f"{', '.join(joint_name(s, w) for s in SIDES for w in WING_JOINTS)})")
+                                     f"{required})")
             jm = model.joints[model.getJointId(name)]
             if jm.nq != 1 or jm.nv != 1:
                 raise ParameterError(f"{path}: joint '{name}' must be revolute (1 dof), "

@@ -40,11 +40,13 @@ def palette(values, limit: float, cmap: str) -> np.ndarray:
 
 
 def count_near(img: np.ndarray, colors: np.ndarray, tol: int = UNLIT_TOL) -> int:
-    pix = img.reshape(-1, 1, 3).astype(int)
-    near = np.zeros(pix.shape[0], dtype=bool)
-    for chunk in np.array_split(colors.astype(int), max(1, len(colors) // 64)):
-        near |= (np.abs(pix - chunk[None]).max(axis=2) <= tol).any(axis=1)
-    return int(near.sum())
+    """Pixels within ``tol`` levels (every channel) of one of ``colors``."""
+    pix = img.reshape(-1, 3).astype(np.int64)
+    packed = (pix[:, 0] << 16) | (pix[:, 1] << 8) | pix[:, 2]
+    uniq, counts = np.unique(packed, return_counts=True)  # distinct colours: far fewer
+    rgb = np.stack([uniq >> 16, (uniq >> 8) & 255, uniq & 255], axis=1)
+    dist = np.abs(rgb[:, None, :] - colors.astype(np.int64)[None]).max(axis=2).min(axis=1)
+    return int(counts[dist <= tol].sum())
 
 
 def count_body(img: np.ndarray) -> int:
@@ -80,7 +82,7 @@ def test_static_export_two_times(tmp_path, uvlm_recording, fixture_model):
         frame = uvlm_recording.aero_frames[idx[k]]
         t_k = playback[k] + 0.25 * (playback[k + 1] - playback[k])  # inside frame k's interval
         img = screenshot(f"{page.as_uri()}?t={t_k:.6f}", tmp_path / f"static{k}.png",
-                         tmp_path / f"profile{k}", SIZE, budget_ms=2000)
+                         tmp_path / f"profile{k}", SIZE, budget_ms=1000)
         check_moth(
             img,
             palette(frame["wing_pressure"], summary.pressure_limit, PRESSURE_CMAP),
@@ -100,7 +102,7 @@ def test_served_page_plays(tmp_path, uvlm_recording, fixture_model):
                        CIRCULATION_CMAP)
         half_loop_ms = int(round(500 * s.duration))
         images, wake_px = [], []
-        for i, budget in enumerate((3000, 3000 + half_loop_ms)):
+        for i, budget in enumerate((1500, 1500 + half_loop_ms)):
             img = screenshot(viewer.url, tmp_path / f"served{i}.png", tmp_path / f"prof{i}",
                              SIZE, budget_ms=budget)
             wake_px.append(check_moth(img, wing, None) and count_near(img, wake))
