@@ -231,12 +231,14 @@ def run_ptera(
     ]
     if max_wake_cycles is not None:
         cmd += ["--max-wake-cycles", str(max_wake_cycles)]
+    load_before = os.getloadavg()[0]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=REPO)
     if proc.returncode != 0:
         raise SystemExit(f"Ptera run failed ({proc.returncode}):\n{proc.stderr[-4000:]}")
     result = json.loads(proc.stdout)
     result["subprocess_wall_s"] = time.perf_counter() - t0
+    result["load_average_1min_before_after"] = [load_before, os.getloadavg()[0]]
     return result
 
 
@@ -355,6 +357,7 @@ def run_insectdyn(
     warmup_s = time.perf_counter() - t0
 
     times, cpu_times = [], []
+    load_before = os.getloadavg()[0]
     for _ in range(repeat):
         t0, c0 = time.perf_counter(), time.process_time()
         result = run_prescribed(lattices, motion, dt_s, n_steps, **kwargs)
@@ -384,6 +387,7 @@ def run_insectdyn(
         "run_s_min": min(times),
         "run_s_all": times,
         "run_cpu_s": float(np.median(cpu_times)),
+        "load_average_1min_before_after": [load_before, os.getloadavg()[0]],
         "per_step_s": run_s / n_steps,
         "per_cycle_s": run_s / cycles,
         "wake_rings_end": _wake_ring_count(result, lattices[0].ns, len(lattices))
@@ -508,6 +512,11 @@ def print_table(record: dict) -> None:
     print(
         f"case {record['case']}: {record['cycles']} cycles x {record['steps_per_cycle']} "
         f"steps, wake {record['wake']}, insectdyn core = {record['core']}"
+    )
+    print(
+        "machine shared with other jobs: 1-min load average around the Ptera run "
+        f"{p['load_average_1min_before_after']}, around the first insectdyn runs "
+        f"{record['insectdyn'][0]['load_average_1min_before_after']} (2 cores)"
     )
     print(
         f"kinematics check: max planform-corner distance to Ptera "

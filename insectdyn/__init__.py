@@ -50,11 +50,7 @@ def kinematics_for_speed(speed: float, model: InsectModel | None = None) -> Wing
 
 def __getattr__(name: str):
     # Heavier layers load on first use, so `import insectdyn` stays quick.
-    if name in ("simulate", "Trajectory"):
-        from insectdyn.flight import simulate as _sim
-
-        return getattr(_sim, name)
-    if name in ("trim", "stability", "floquet"):
+    if name in ("simulate", "Trajectory", "trim", "stability", "floquet"):
         from insectdyn import flight
 
         return getattr(flight, name)

@@ -44,11 +44,15 @@ __all__ = [
     "SOA_ROWS",
     "induced_velocity",
     "induced_velocity_soa",
+    "lu_factor",
+    "lu_solve",
     "pack_segments",
     "pack_sheet_segments",
     "ring_influence_matrix",
+    "residual",
     "segment_velocity",
     "sheet_segment_count",
+    "solve_dense",
 ]
 
 #: Rows of the structure-of-arrays segment block: ax, ay, az, bx, by, bz, Gamma/(4 pi), rc^2,
@@ -175,33 +179,22 @@ def induced_velocity(points, start, end, gamma, core_radius_sq, min_core_radius_
 
 
 @nb.njit(cache=True, fastmath=_FASTMATH, inline="always")
-def _ring_velocity(px, py, pz, grid, i, j, g4pi, rc2):
-    """Velocity of ring (i, j) of a ring-vertex grid, traversed v0=(i,j+1) -> v1=(i,j) ->
-    v2=(i+1,j) -> v3=(i+1,j+1) (positive circulation = lift along +normal, see lattice.py)."""
-    ux = 0.0
-    uy = 0.0
-    uz = 0.0
-    for leg in range(4):
-        if leg == 0:
-            ia, ja, ib, jb = i, j + 1, i, j
-        elif leg == 1:
-            ia, ja, ib, jb = i, j, i + 1, j
-        elif leg == 2:
-            ia, ja, ib, jb = i + 1, j, i + 1, j + 1
-        else:
-            ia, ja, ib, jb = i + 1, j + 1, i, j + 1
-        ax = grid[ia, ja, 0]
-        ay = grid[ia, ja, 1]
-        az = grid[ia, ja, 2]
-        bx = grid[ib, jb, 0]
-        by = grid[ib, jb, 1]
-        bz = grid[ib, jb, 2]
-        r0sq = (bx - ax) ** 2 + (by - ay) ** 2 + (bz - az) ** 2
-        vx, vy, vz = _segment_kernel(px, py, pz, ax, ay, az, bx, by, bz, g4pi, rc2, r0sq)
-        ux += vx
-        uy += vy
-        uz += vz
-    return ux, uy, uz
+def _leg_r(r1x, r1y, r1z, s1, r2x, r2y, r2z, s2, g4pi, rc2):
+    """Cored segment velocity from the vertex offsets r1 = P - A, r2 = P - B (|r|^2 = s)."""
+    cx = r1y * r2z - r1z * r2y
+    cy = r1z * r2x - r1x * r2z
+    cz = r1x * r2y - r1y * r2x
+    c2 = cx * cx + cy * cy + cz * cz
+    r0x = r1x - r2x
+    r0y = r1y - r2y
+    r0z = r1z - r2z
+    d1 = r0x * r1x + r0y * r1y + r0z * r1z
+    d2 = r0x * r2x + r0y * r2y + r0z * r2z
+    core = rc2 * (r0x * r0x + r0y * r0y + r0z * r0z)
+    x = c2 * c2 + core * core
+    f = g4pi * (d1 * math.sqrt(1.0 / max(s1 * x, _TINY))
+                - d2 * math.sqrt(1.0 / max(s2 * x, _TINY)))
+    return f * cx, f * cy, f * cz
 
 
 @nb.njit(cache=True, parallel=True, fastmath=_FASTMATH)
@@ -209,31 +202,59 @@ def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirr
     """Normal-wash ``A[i, k] = n_i . u_k(P_i)`` of the unit rings of a ring grid.
 
     ``points``/``normals`` (N,3); ``ring_grid`` (nc+1, ns+1, 3) ring vertices; ring
-    ``k = i*ns + j`` carries circulation ``sign`` (the lattice orientation).  With ``mirror_y``
+    ``k = i*ns + j`` is traversed ``(i,j+1) -> (i,j) -> (i+1,j) -> (i+1,j+1)`` with circulation
+    ``sign`` (the lattice orientation; see :mod:`insectdyn.aero.lattice`).  With ``mirror_y``
     the rings are the mirror images in the plane y = 0 (vertices y -> -y, circulation
     negated, because vorticity is a pseudovector), Katz & Plotkin sec. 12.3.
     """
     npts = points.shape[0]
-    nc = ring_grid.shape[0] - 1
-    ns = ring_grid.shape[1] - 1
-    grid = ring_grid.copy()
-    g = sign * _INV_4PI
-    if mirror_y:
-        g = -g
-        for a in range(nc + 1):
-            for b in range(ns + 1):
-                grid[a, b, 1] = -grid[a, b, 1]
+    nr = ring_grid.shape[0]
+    nq = ring_grid.shape[1]
+    nc = nr - 1
+    ns = nq - 1
+    g = -sign * _INV_4PI if mirror_y else sign * _INV_4PI
+    ysign = -1.0 if mirror_y else 1.0
     out = np.empty((npts, nc * ns))
     for p in nb.prange(npts):
-        px = points[p, 0]
-        py = points[p, 1]
-        pz = points[p, 2]
+        rx = np.empty((nr, nq))
+        ry = np.empty((nr, nq))
+        rz = np.empty((nr, nq))
+        rs = np.empty((nr, nq))
+        for a in range(nr):
+            for b in range(nq):
+                ex = points[p, 0] - ring_grid[a, b, 0]
+                ey = points[p, 1] - ysign * ring_grid[a, b, 1]
+                ez = points[p, 2] - ring_grid[a, b, 2]
+                rx[a, b] = ex
+                ry[a, b] = ey
+                rz[a, b] = ez
+                rs[a, b] = ex * ex + ey * ey + ez * ez
         nx = normals[p, 0]
         ny = normals[p, 1]
         nz = normals[p, 2]
         for i in range(nc):
             for j in range(ns):
-                ux, uy, uz = _ring_velocity(px, py, pz, grid, i, j, g, core_radius_sq)
+                # v0 = (i, j+1), v1 = (i, j), v2 = (i+1, j), v3 = (i+1, j+1)
+                ux, uy, uz = _leg_r(rx[i, j + 1], ry[i, j + 1], rz[i, j + 1], rs[i, j + 1],
+                                    rx[i, j], ry[i, j], rz[i, j], rs[i, j], g, core_radius_sq)
+                vx, vy, vz = _leg_r(rx[i, j], ry[i, j], rz[i, j], rs[i, j],
+                                    rx[i + 1, j], ry[i + 1, j], rz[i + 1, j], rs[i + 1, j],
+                                    g, core_radius_sq)
+                ux += vx
+                uy += vy
+                uz += vz
+                vx, vy, vz = _leg_r(rx[i + 1, j], ry[i + 1, j], rz[i + 1, j], rs[i + 1, j],
+                                    rx[i + 1, j + 1], ry[i + 1, j + 1], rz[i + 1, j + 1],
+                                    rs[i + 1, j + 1], g, core_radius_sq)
+                ux += vx
+                uy += vy
+                uz += vz
+                vx, vy, vz = _leg_r(rx[i + 1, j + 1], ry[i + 1, j + 1], rz[i + 1, j + 1],
+                                    rs[i + 1, j + 1], rx[i, j + 1], ry[i, j + 1], rz[i, j + 1],
+                                    rs[i, j + 1], g, core_radius_sq)
+                ux += vx
+                uy += vy
+                uz += vz
                 out[p, i * ns + j] = ux * nx + uy * ny + uz * nz
     return out
 
@@ -313,3 +334,98 @@ def _write_leg(vertices, ra, ja, rb, jb, gleg, gsign, ysign, age, core0_sq, grow
                  + (vertices[rb, jb, 1] - vertices[ra, ja, 1]) ** 2
                  + (vertices[rb, jb, 2] - vertices[ra, ja, 2]) ** 2)
     return k + 1
+
+
+# ----------------------------------------------------------------------------------------------
+# Dense LU in numba: the per-step systems are small (N ~ 100-500) and a threaded BLAS on a busy
+# machine is 100x slower than one core for them.
+# ----------------------------------------------------------------------------------------------
+@nb.njit(cache=True, fastmath=_FASTMATH)
+def lu_factor(a):
+    """LU factorisation with partial pivoting, ``P A = L U`` (Golub & Van Loan alg. 3.4.1).
+
+    Returns ``(lu, piv)``: unit-lower L and U packed in ``lu``, ``piv[k]`` the row swapped with
+    row k at step k.  A zero pivot leaves ``lu`` singular (inf/NaN in the solve), which the
+    caller detects through the residual.
+    """
+    n = a.shape[0]
+    lu = a.copy()
+    piv = np.empty(n, dtype=np.int64)
+    for k in range(n):
+        p = k
+        big = abs(lu[k, k])
+        for i in range(k + 1, n):
+            if abs(lu[i, k]) > big:
+                big = abs(lu[i, k])
+                p = i
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                tmp = lu[k, j]
+                lu[k, j] = lu[p, j]
+                lu[p, j] = tmp
+        pivot = lu[k, k]
+        if pivot == 0.0:
+            continue
+        inv = 1.0 / pivot
+        for i in range(k + 1, n):
+            m = lu[i, k] * inv
+            lu[i, k] = m
+            if m != 0.0:
+                for j in range(k + 1, n):
+                    lu[i, j] -= m * lu[k, j]
+    return lu, piv
+
+
+@nb.njit(cache=True, fastmath=_FASTMATH)
+def lu_solve(lu, piv, b):
+    """Solve ``A x = b`` for ``b`` of shape (n, m) from :func:`lu_factor`."""
+    n = lu.shape[0]
+    x = b.copy()
+    m = x.shape[1]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            for c in range(m):
+                tmp = x[k, c]
+                x[k, c] = x[p, c]
+                x[p, c] = tmp
+    for i in range(n):
+        for k in range(i):
+            lik = lu[i, k]
+            for c in range(m):
+                x[i, c] -= lik * x[k, c]
+    for i in range(n - 1, -1, -1):
+        for k in range(i + 1, n):
+            uik = lu[i, k]
+            for c in range(m):
+                x[i, c] -= uik * x[k, c]
+        inv = 1.0 / lu[i, i]
+        for c in range(m):
+            x[i, c] *= inv
+    return x
+
+
+@nb.njit(cache=True, fastmath=_FASTMATH)
+def solve_dense(a, b):
+    """``x = A^-1 b`` for (n,) ``b`` and the relative residual ``max|A x - b| / max|b|``."""
+    lu, piv = lu_factor(a)
+    x = lu_solve(lu, piv, b.reshape(-1, 1))[:, 0]
+    return x, residual(a, x, b)
+
+
+@nb.njit(cache=True, fastmath=_FASTMATH)
+def residual(a, x, b):
+    """Relative residual ``max|A x - b| / max|b|`` (plain loops, no BLAS)."""
+    n = a.shape[0]
+    worst = 0.0
+    bmax = 0.0
+    for i in range(n):
+        acc = -b[i]
+        for j in range(a.shape[1]):
+            acc += a[i, j] * x[j]
+        if not math.isfinite(acc):
+            return math.inf
+        worst = max(worst, abs(acc))
+        bmax = max(bmax, abs(b[i]))
+    return worst / max(bmax, _TINY)

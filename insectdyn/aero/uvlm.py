@@ -51,7 +51,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import scipy.linalg
 
 from insectdyn.aero import kernels
 from insectdyn.aero.lattice import Lattice
@@ -621,7 +620,7 @@ class UVLMSolver:
         self._offsets = np.cumsum([0] + [s.n for s in self._surf])
         self._lu = None
         if len(self._surf) == 1 and not self.symmetry:
-            self._lu = scipy.linalg.lu_factor(self._surf[0].a_own, check_finite=False)
+            self._lu = kernels.lu_factor(self._surf[0].a_own)
         self.n_steps_taken = 0
         self.time: float | None = None
         self._freestream_prev = np.zeros(3)
@@ -779,10 +778,9 @@ class UVLMSolver:
         b = np.concatenate(rhs)
         if self._lu is not None:
             gam, a = self._solve_single(b)
+            res = kernels.residual(a, gam, b)
         else:
-            a = self._full_matrix()
-            gam = scipy.linalg.solve(a, b, check_finite=False)
-        res = np.abs(a @ gam - b).max() / max(np.abs(b).max(), 1e-300)
+            gam, res = kernels.solve_dense(self._full_matrix(), b)
         if not (np.all(np.isfinite(gam)) and res <= _SOLVE_RESIDUAL_TOL):
             raise ConvergenceError(
                 f"step {n} (t = {t:.6g} s): circulation solve failed, relative residual "
@@ -797,14 +795,15 @@ class UVLMSolver:
         ``A = A0 + D E^T`` with ``E`` selecting those columns and the Woodbury identity gives
         ``A^-1 b = y - Z (I + E^T Z)^-1 E^T y``, ``y = A0^-1 b``, ``Z = A0^-1 D``."""
         s = self._surf[0]
-        y = scipy.linalg.lu_solve(self._lu, b, check_finite=False)
+        lu, piv = self._lu
+        y = kernels.lu_solve(lu, piv, b[:, None])[:, 0]
         if s.a_te is None:
             return y, s.a_own
-        d = s.a_te - s.a_own[:, s.te_cols]
-        z = scipy.linalg.lu_solve(self._lu, d, check_finite=False)
+        d = np.ascontiguousarray(s.a_te - s.a_own[:, s.te_cols])
+        z = kernels.lu_solve(lu, piv, d)
         small = np.eye(s.ns) + z[s.te_cols]
-        gam = y - z @ np.linalg.solve(small, y[s.te_cols])
-        return gam, s.own_matrix()
+        w, _ = kernels.solve_dense(small, np.ascontiguousarray(y[s.te_cols]))
+        return y - np.einsum("ij,j->i", z, w), s.own_matrix()
 
     def _full_matrix(self) -> np.ndarray:
         """Influence matrix of all lattices (cached own blocks, rebuilt cross/image blocks)."""
@@ -1000,8 +999,7 @@ def steady_solve(
                 colloc, normals, s.wake_verts, s.sign, s.bound_core_sq, mirror
             )
     b = -(normals @ vinf)
-    gam = scipy.linalg.solve(a, b, check_finite=False)
-    res = np.abs(a @ gam - b).max() / max(np.abs(b).max(), 1e-300)
+    gam, res = kernels.solve_dense(a, b)
     if not (np.all(np.isfinite(gam)) and res <= _SOLVE_RESIDUAL_TOL):
         raise ConvergenceError(f"steady solve failed, relative residual {res:.3g}")
     for s, lo in zip(surf, offsets[:-1], strict=True):

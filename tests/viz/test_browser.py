@@ -8,7 +8,11 @@ Pixel checks, on screenshots rendered by WebGL (SwiftShader):
   frame's pressures (the surfaces are unlit, so colours arrive unchanged);
 - wake: likewise for the circulation colour map and the frame's circulations;
 - two animation times differ: the static page paused at two frames (``page.html?t=``), and the
-  served page, which plays, shot at two virtual times half a loop apart.
+  served page, which plays, shot at two virtual times half a loop apart;
+- the project's hawkmoth URDF (meshes) renders with its own body and wing colours.
+
+Thresholds sit at a third to a half of the counts measured on these scenes (noted beside
+them), so a missing layer fails while rendering noise does not.
 
 Chromium must be installed (``.ci/install_chromium.sh``); these tests fail, not skip, without it.
 """
@@ -49,12 +53,17 @@ def count_near(img: np.ndarray, colors: np.ndarray, tol: int = UNLIT_TOL) -> int
     return int(counts[dist <= tol].sum())
 
 
+def count_lit(img: np.ndarray, rgb, tol: float = CHROMA_TOL) -> int:
+    """Pixels of a lit surface of colour ``rgb``: same chromaticity, not too dark."""
+    pix = img.reshape(-1, 3).astype(float)
+    total = pix.sum(axis=1)
+    chroma = pix / np.maximum(total, 1.0)[:, None]
+    target = np.asarray(rgb[:3], dtype=float) / sum(rgb[:3])
+    return int(((np.abs(chroma - target).max(axis=1) < tol) & (total > 60)).sum())
+
+
 def count_body(img: np.ndarray) -> int:
-    rgb = img.reshape(-1, 3).astype(float)
-    total = rgb.sum(axis=1)
-    chroma = rgb / np.maximum(total, 1.0)[:, None]
-    target = np.asarray(BODY_RGBA[:3]) / sum(BODY_RGBA[:3])
-    return int(((np.abs(chroma - target).max(axis=1) < CHROMA_TOL) & (total > 60)).sum())
+    return count_lit(img, BODY_RGBA)
 
 
 def changed_fraction(a: np.ndarray, b: np.ndarray) -> float:
@@ -110,4 +119,37 @@ def test_served_page_plays(tmp_path, uvlm_recording, fixture_model):
     # The wake exists at every frame but the first, so at least one of two times half a loop
     # apart shows it.
     assert max(wake_px) >= MIN_WAKE_PX, wake_px
+    assert changed_fraction(*images) > MIN_CHANGED
+
+
+HAWKMOTH_TOL = 0.015  # its body and wing colours are closer in hue than the fixture's
+MIN_HAWKMOTH_BODY_PX = 250  # 400-700 px seen at 640x480
+MIN_HAWKMOTH_WING_PX = 1000  # 2000-2600 px seen
+
+
+def test_hawkmoth_flaps(tmp_path, hawkmoth):
+    """The project's own URDF (meshes through Pinocchio) at two times of a prescribed beat."""
+    from insectdyn.viz.export import FlightRecording
+
+    n, f_hz = 24, 26.0
+    t = np.linspace(0.0, 1.0 / f_hz, n)
+    q = np.zeros((n, hawkmoth.pin_model.nq))
+    q[:, 0], q[:, 6] = 2.0 * t, 1.0
+    for side in ("left", "right"):
+        q[:, hawkmoth.wing_q_index[(side, "sweep")]] = np.radians(55) * np.cos(2 * np.pi * f_hz * t)
+        q[:, hawkmoth.wing_q_index[(side, "rotation")]] = np.radians(40) * np.sin(
+            2 * np.pi * f_hz * t)
+    page = tmp_path / "hawkmoth.html"
+    summary = export_html(FlightRecording(t, q), page, hawkmoth)
+    colors = {g.name: g.meshColor for g in hawkmoth.visual_model.geometryObjects}
+    images = []
+    for k in (1, n // 2):  # ends of the stroke, where the wings are broad (not edge-on)
+        t_k = (t[k] - t[0]) * 50.0
+        img = screenshot(f"{page.as_uri()}?t={t_k:.6f}", tmp_path / f"h{k}.png",
+                         tmp_path / f"hp{k}", SIZE, budget_ms=1000)
+        body = count_lit(img, colors["body_0"], HAWKMOTH_TOL)
+        wing = count_lit(img, colors["left_wing_0"], HAWKMOTH_TOL)
+        assert body >= MIN_HAWKMOTH_BODY_PX and wing >= MIN_HAWKMOTH_WING_PX, (body, wing)
+        images.append(img)
+    assert summary.duration == pytest.approx((t[-1] - t[0]) * 50.0)
     assert changed_fraction(*images) > MIN_CHANGED

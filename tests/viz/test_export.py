@@ -356,3 +356,21 @@ def test_single_frame_is_a_still_scene(tmp_path, uvlm_recording, fixture_model):
 def test_scene_options_are_checked(bad):
     with pytest.raises(ParameterError, match=f"^{next(iter(bad))}:"):
         SceneOptions(**bad)
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+def test_simulate_trajectory_files_are_shown(tmp_path, uvlm_recording, fixture_model, suffix):
+    """``insectdyn simulate --output`` files (``Trajectory.save``) load, wrenches included."""
+    from insectdyn.flight.simulate import Trajectory
+
+    n, nj = len(uvlm_recording.t), fixture_model.pin_model.njoints
+    wrenches = np.zeros((n, nj, 6))
+    wrenches[:, fixture_model.pin_model.getJointId("right_sweep"), 2] = 0.02
+    traj = Trajectory(t=uvlm_recording.t, q=uvlm_recording.q, v=np.zeros((n, nj + 1)),
+                      wrenches=wrenches, joint_torques=np.zeros((n, 2)),
+                      wing_power=np.zeros((n, 2)), aero="qs")
+    back = load_recording(traj.save(tmp_path / f"sim{suffix}"))
+    np.testing.assert_array_equal(back.q, uvlm_recording.q)
+    summary = export_html(traj, tmp_path / "sim.html", fixture_model)  # the object itself too
+    assert list(summary.layers) == ["forces"]
+    assert export_html(back, tmp_path / "back.html", fixture_model).layers.keys() == {"forces"}
