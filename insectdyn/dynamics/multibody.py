@@ -18,8 +18,6 @@ External wrenches are per joint, in the joint's local frame (Pinocchio's convent
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import numpy as np
 import pinocchio as pin
 
@@ -82,13 +80,7 @@ def hybrid_dynamics(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarr
     return a_b, tau_j
 
 
-def link_velocity_world(model: pin.Model, data: pin.Data, joint_id: int) -> pin.Motion:
-    """Spatial velocity of a joint frame in LOCAL_WORLD_ALIGNED (after forwardKinematics)."""
-    return pin.getVelocity(model, data, joint_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-
-
-def gravity_model(model: pin.Model, gravity: bool | float | Mapping | np.ndarray,
-                  g: float) -> pin.Model:
+def gravity_model(model: pin.Model, gravity: bool | np.ndarray, g: float) -> pin.Model:
     """A copy of ``model`` with gravity ``g`` along −z_G (or off / a given vector)."""
     m = model.copy()
     if gravity is False:
