@@ -291,6 +291,10 @@ def uvlm_options(core: str, wake_max_age: float | None, lattice):
             lamb_oseen_a=PTERA_LAMB,
             squire_a1=PTERA_SQUIRE,
         )
+        # Ptera's trailing-edge ring ends 0.25 (V_inf - v_TE) dt behind the trailing edge
+        # (unsteady_ring_vortex_lattice_method.py, _initialize_panel_vortices_at).
+        if "shed_offset_fraction" in UVLMOptions.__dataclass_fields__:
+            kwargs["shed_offset_fraction"] = 0.25
     return UVLMOptions(**kwargs)
 
 

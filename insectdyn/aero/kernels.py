@@ -22,11 +22,12 @@ The last factor is Vatistas' ``n = 2`` profile (Vatistas, Kozel & Mih 1991, Exp.
 a close rational fit of the Lamb--Oseen vortex whose radius of maximum swirl is ``rc``.  Written
 over a common denominator it is evaluated as::
 
-    u = Gamma/(4 pi) * (r1 x r2) * [ (r0.r1)/sqrt(|r1|^2 X) - (r0.r2)/sqrt(|r2|^2 X) ],
-    X = |r1 x r2|^4 + rc^4 |r0|^4
+    u = Gamma/(4 pi) * (r1 x r2) * [(r0.r1) q2 - (r0.r2) q1] / (q1 q2),
+    q_k = sqrt(|r_k|^2 X),  X = |r1 x r2|^4 + rc^4 |r0|^4
 
-which is finite wherever ``rc > 0``; a point on a segment end or on the segment's line gives
-exactly zero (the cross product vanishes and the radicands are floored at ``_TINY``).
+(two square roots and one division per interaction), finite wherever ``rc > 0``; a point on a
+segment end or on the segment's line gives exactly zero (the cross product vanishes and the
+denominator is floored at ``_TINY``).
 
 Floating point.  The kernels are compiled with the ``reassoc``/``contract``/``arcp``/``nsz``
 fast-math flags only, which allow the inner sum to vectorise but keep NaN and infinity
@@ -58,12 +59,15 @@ __all__ = [
 #: Rows of the structure-of-arrays segment block: ax, ay, az, bx, by, bz, Gamma/(4 pi), rc^2,
 #: |B - A|^2.
 SOA_ROWS = 9
+# error_model="numpy": IEEE division (inf/NaN, no Python ZeroDivisionError branch in the loops).
 _FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
 _TINY = 1e-300
+_POINT_BLOCK = 4
+_PARALLEL_WORK = 400_000
 _INV_4PI = 1.0 / (4.0 * math.pi)
 
 
-@nb.njit(cache=True, fastmath=_FASTMATH, inline="always")
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH, inline="always")
 def _segment_kernel(px, py, pz, ax, ay, az, bx, by, bz, g4pi, rc2, r0sq):
     """Velocity (3 floats) of one cored segment; ``g4pi = Gamma/(4 pi)``, ``r0sq = |B-A|^2``."""
     r1x = px - ax
@@ -85,14 +89,15 @@ def _segment_kernel(px, py, pz, ax, ay, az, bx, by, bz, g4pi, rc2, r0sq):
     d2 = r0x * r2x + r0y * r2y + r0z * r2z
     core = rc2 * r0sq
     x = c2 * c2 + core * core
-    # d1/(|r1| sqrt(x)) - d2/(|r2| sqrt(x)); two sqrt-of-reciprocal are cheaper than three
-    # square roots and one division on the shared divide/sqrt unit.
-    f = g4pi * (d1 * math.sqrt(1.0 / max(s1 * x, _TINY))
-                - d2 * math.sqrt(1.0 / max(s2 * x, _TINY)))
+    # d1/(|r1| sqrt(x)) - d2/(|r2| sqrt(x)) over a common denominator: two square roots and
+    # one division, the fewest operations on the (shared) divide/sqrt unit.
+    q1 = math.sqrt(s1 * x)
+    q2 = math.sqrt(s2 * x)
+    f = g4pi * (d1 * q2 - d2 * q1) / max(q1 * q2, _TINY)
     return f * cx, f * cy, f * cz
 
 
-@nb.njit(cache=True, fastmath=_FASTMATH)
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
 def segment_velocity(point, start, end, gamma, core_radius_sq):
     """Velocity (3,) induced at ``point`` by one segment ``start -> end`` of circulation ``gamma``
     with core radius squared ``core_radius_sq`` (Katz & Plotkin eq. 10.115, Vatistas core)."""
@@ -108,7 +113,7 @@ def segment_velocity(point, start, end, gamma, core_radius_sq):
     return out
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def pack_segments(start, end, gamma, core_radius_sq):
     """Structure-of-arrays block (SOA_ROWS, M) of segments given as (M,3),(M,3),(M,),(M,)."""
     m = start.shape[0]
@@ -124,16 +129,10 @@ def pack_segments(start, end, gamma, core_radius_sq):
     return soa
 
 
-@nb.njit(cache=True, parallel=True, fastmath=_FASTMATH)
-def induced_velocity_soa(points, soa, min_core_radius_sq):
-    """Velocity (P,3) induced at ``points`` (P,3) by the segments of the block ``soa``.
-
-    ``min_core_radius_sq`` floors every segment's core (used to regularise the bound vortices
-    when the evaluation points are wake vertices that may approach the wing).
-    """
-    npts = points.shape[0]
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+def _velocity_rows(points, soa, min_core_radius_sq, out, i0, i1):
+    """Rows i0..i1-1 of :func:`induced_velocity_soa` (the vectorised inner loop)."""
     nseg = soa.shape[1]
-    out = np.zeros((npts, 3))
     ax = soa[0]
     ay = soa[1]
     az = soa[2]
@@ -143,7 +142,7 @@ def induced_velocity_soa(points, soa, min_core_radius_sq):
     g4 = soa[6]
     rc2 = soa[7]
     r0sq = soa[8]
-    for i in nb.prange(npts):
+    for i in range(i0, i1):
         px = points[i, 0]
         py = points[i, 1]
         pz = points[i, 2]
@@ -161,6 +160,29 @@ def induced_velocity_soa(points, soa, min_core_radius_sq):
         out[i, 0] = ux
         out[i, 1] = uy
         out[i, 2] = uz
+
+
+@nb.njit(cache=True, error_model="numpy", parallel=True)
+def _velocity_parallel(points, soa, min_core_radius_sq, out):
+    npts = points.shape[0]
+    nblocks = (npts + _POINT_BLOCK - 1) // _POINT_BLOCK
+    for b in nb.prange(nblocks):
+        _velocity_rows(points, soa, min_core_radius_sq, out, b * _POINT_BLOCK,
+                       min(npts, (b + 1) * _POINT_BLOCK))
+
+
+def induced_velocity_soa(points, soa, min_core_radius_sq=0.0):
+    """Velocity (P,3) induced at ``points`` (P,3) by the segments of the block ``soa``.
+
+    ``min_core_radius_sq`` floors every segment's core.  Work above ``_PARALLEL_WORK``
+    point-segment pairs runs in parallel (``prange`` over point blocks); smaller calls run on
+    one thread, which avoids the latency of a parallel region on a busy machine.
+    """
+    out = np.zeros((points.shape[0], 3))
+    if points.shape[0] * soa.shape[1] >= _PARALLEL_WORK:
+        _velocity_parallel(points, soa, float(min_core_radius_sq), out)
+    else:
+        _velocity_rows(points, soa, float(min_core_radius_sq), out, 0, points.shape[0])
     return out
 
 
@@ -178,7 +200,7 @@ def induced_velocity(points, start, end, gamma, core_radius_sq, min_core_radius_
     )
 
 
-@nb.njit(cache=True, fastmath=_FASTMATH, inline="always")
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH, inline="always")
 def _leg_r(r1x, r1y, r1z, s1, r2x, r2y, r2z, s2, g4pi, rc2):
     """Cored segment velocity from the vertex offsets r1 = P - A, r2 = P - B (|r|^2 = s)."""
     cx = r1y * r2z - r1z * r2y
@@ -192,30 +214,22 @@ def _leg_r(r1x, r1y, r1z, s1, r2x, r2y, r2z, s2, g4pi, rc2):
     d2 = r0x * r2x + r0y * r2y + r0z * r2z
     core = rc2 * (r0x * r0x + r0y * r0y + r0z * r0z)
     x = c2 * c2 + core * core
-    f = g4pi * (d1 * math.sqrt(1.0 / max(s1 * x, _TINY))
-                - d2 * math.sqrt(1.0 / max(s2 * x, _TINY)))
+    q1 = math.sqrt(s1 * x)
+    q2 = math.sqrt(s2 * x)
+    f = g4pi * (d1 * q2 - d2 * q1) / max(q1 * q2, _TINY)
     return f * cx, f * cy, f * cz
 
 
-@nb.njit(cache=True, parallel=True, fastmath=_FASTMATH)
-def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirror_y):
-    """Normal-wash ``A[i, k] = n_i . u_k(P_i)`` of the unit rings of a ring grid.
-
-    ``points``/``normals`` (N,3); ``ring_grid`` (nc+1, ns+1, 3) ring vertices; ring
-    ``k = i*ns + j`` is traversed ``(i,j+1) -> (i,j) -> (i+1,j) -> (i+1,j+1)`` with circulation
-    ``sign`` (the lattice orientation; see :mod:`insectdyn.aero.lattice`).  With ``mirror_y``
-    the rings are the mirror images in the plane y = 0 (vertices y -> -y, circulation
-    negated, because vorticity is a pseudovector), Katz & Plotkin sec. 12.3.
-    """
-    npts = points.shape[0]
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+def _influence_rows(points, normals, ring_grid, sign, core_radius_sq, mirror_y, out, p0, p1):
+    """Rows p0..p1-1 of :func:`ring_influence_matrix`."""
     nr = ring_grid.shape[0]
     nq = ring_grid.shape[1]
     nc = nr - 1
     ns = nq - 1
     g = -sign * _INV_4PI if mirror_y else sign * _INV_4PI
     ysign = -1.0 if mirror_y else 1.0
-    out = np.empty((npts, nc * ns))
-    for p in nb.prange(npts):
+    for p in range(p0, p1):
         rx = np.empty((nr, nq))
         ry = np.empty((nr, nq))
         rz = np.empty((nr, nq))
@@ -256,16 +270,46 @@ def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirr
                 uy += vy
                 uz += vz
                 out[p, i * ns + j] = ux * nx + uy * ny + uz * nz
+
+
+@nb.njit(cache=True, error_model="numpy", parallel=True)
+def _influence_parallel(points, normals, ring_grid, sign, core_radius_sq, mirror_y, out):
+    npts = points.shape[0]
+    nblocks = (npts + _POINT_BLOCK - 1) // _POINT_BLOCK
+    for b in nb.prange(nblocks):
+        _influence_rows(points, normals, ring_grid, sign, core_radius_sq, mirror_y, out,
+                        b * _POINT_BLOCK, min(npts, (b + 1) * _POINT_BLOCK))
+
+
+def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirror_y=False):
+    """Normal-wash ``A[i, k] = n_i . u_k(P_i)`` of the unit rings of a ring grid.
+
+    ``points``/``normals`` (N,3); ``ring_grid`` (nc+1, ns+1, 3) ring vertices; ring
+    ``k = i*ns + j`` is traversed ``(i,j+1) -> (i,j) -> (i+1,j) -> (i+1,j+1)`` with circulation
+    ``sign`` (the lattice orientation; see :mod:`insectdyn.aero.lattice`).  With ``mirror_y``
+    the rings are the mirror images in the plane y = 0 (vertices y -> -y, circulation
+    negated, because vorticity is a pseudovector), Katz & Plotkin sec. 12.3.
+    """
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    normals = np.ascontiguousarray(normals, dtype=np.float64)
+    ring_grid = np.ascontiguousarray(ring_grid, dtype=np.float64)
+    nc, ns = ring_grid.shape[0] - 1, ring_grid.shape[1] - 1
+    out = np.empty((points.shape[0], nc * ns))
+    args = (points, normals, ring_grid, float(sign), float(core_radius_sq), bool(mirror_y), out)
+    if 4 * out.size >= _PARALLEL_WORK:
+        _influence_parallel(*args)
+    else:
+        _influence_rows(*args, 0, points.shape[0])
     return out
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def sheet_segment_count(n_rows, n_cols):
     """Number of merged segments of a sheet of ``n_rows x n_cols`` rings."""
     return (n_rows + 1) * n_cols + n_rows * (n_cols + 1)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def pack_sheet_segments(
     vertices, gamma, sign, row_age, core0_sq, growth, squire, first_row_core_sq, out, offset,
     mirror_y,
@@ -319,7 +363,7 @@ def pack_sheet_segments(
     return k
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _write_leg(vertices, ra, ja, rb, jb, gleg, gsign, ysign, age, core0_sq, growth, squire,
                out, k):
     out[0, k] = vertices[ra, ja, 0]
@@ -338,9 +382,10 @@ def _write_leg(vertices, ra, ja, rb, jb, gleg, gsign, ysign, age, core0_sq, grow
 
 # ----------------------------------------------------------------------------------------------
 # Dense LU in numba: the per-step systems are small (N ~ 100-500) and a threaded BLAS on a busy
-# machine is 100x slower than one core for them.
+# machine is 100x slower than one core for them.  No fast-math here: the residual test must see
+# NaN and infinity.
 # ----------------------------------------------------------------------------------------------
-@nb.njit(cache=True, fastmath=_FASTMATH)
+@nb.njit(cache=True, error_model="numpy")
 def lu_factor(a):
     """LU factorisation with partial pivoting, ``P A = L U`` (Golub & Van Loan alg. 3.4.1).
 
@@ -377,7 +422,7 @@ def lu_factor(a):
     return lu, piv
 
 
-@nb.njit(cache=True, fastmath=_FASTMATH)
+@nb.njit(cache=True, error_model="numpy")
 def lu_solve(lu, piv, b):
     """Solve ``A x = b`` for ``b`` of shape (n, m) from :func:`lu_factor`."""
     n = lu.shape[0]
@@ -406,7 +451,7 @@ def lu_solve(lu, piv, b):
     return x
 
 
-@nb.njit(cache=True, fastmath=_FASTMATH)
+@nb.njit(cache=True, error_model="numpy")
 def solve_dense(a, b):
     """``x = A^-1 b`` for (n,) ``b`` and the relative residual ``max|A x - b| / max|b|``."""
     lu, piv = lu_factor(a)
@@ -414,7 +459,7 @@ def solve_dense(a, b):
     return x, residual(a, x, b)
 
 
-@nb.njit(cache=True, fastmath=_FASTMATH)
+@nb.njit(cache=True, error_model="numpy")
 def residual(a, x, b):
     """Relative residual ``max|A x - b| / max|b|`` (plain loops, no BLAS)."""
     n = a.shape[0]

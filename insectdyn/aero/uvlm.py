@@ -14,16 +14,23 @@ Time marching (in the inertial frame), one call of :meth:`UVLMSolver.step` per t
    (explicit Euler, first order in ``dt``; K&P eq. 13.40): free wake -- freestream plus the
    velocity induced by all wings and wakes (and their mirror images); prescribed wake --
    freestream plus a uniform ``prescribed_wake_velocity``;
-2. move the lattices rigidly to their poses at ``t_n``;
-3. shed: a new wake-ring row is created between the trailing-edge ring's trailing leg (at
-   ``t_n``) and its previous, convected position, with the circulation of the trailing-edge
-   ring at ``t_{n-1}`` (Kutta condition, K&P sec. 13.12 step 3);
+2. move the lattices rigidly to their poses at ``t_n``; the trailing leg of each
+   trailing-edge ring (the *shedding line*) is put ``f (V_inf - v_TE) dt`` behind the trailing
+   edge, ``f = shed_offset_fraction = 0.25`` (K&P sec. 13.8 place the latest shed vortex at
+   0.2--0.3 of the distance travelled in one step; with a step of one panel chord this is the
+   lattice's quarter-panel position, and unlike a fixed quarter panel it converges as
+   ``dt -> 0``);
+3. shed: a new wake-ring row is created between the shedding line at ``t_n`` and its previous,
+   convected position, with the circulation of the trailing-edge ring at ``t_{n-1}`` (Kutta
+   condition, K&P sec. 13.12);
 4. solve ``A Gamma = -(V_inf + u_wake - v_panel) . n`` at the collocation points.  A lattice's
-   own influence matrix is invariant under rigid motion, so for one lattice without symmetry it
-   is LU-factorised once and reused; with several lattices or the symmetry image the full
-   matrix (own blocks cached, cross and image blocks rebuilt) is solved directly;
-5. loads from the unsteady Bernoulli equation (K&P eq. 13.37), optional leading-edge suction
-   analogy, see :func:`_panel_loads`.
+   own influence matrix is invariant under rigid motion except for the columns of its
+   trailing-edge rings, whose trailing leg moves with the shedding line: for one lattice
+   without symmetry the rigid matrix is LU-factorised once and the ns changing columns are
+   handled by the Woodbury identity; with several lattices or the symmetry image the full
+   matrix (own blocks cached, cross and image blocks rebuilt) is factorised each step;
+5. loads from the unsteady Bernoulli equation (K&P eq. 13.37) plus the leading-edge suction
+   (in the wing plane, or rotated normal by the suction analogy), see :func:`_panel_loads`.
 
 Vortex cores (Squire 1965; Lamb--Oseen): a wake leg of age ``t_a`` has core radius
 ``rc^2 = r0^2 + 4 a_L delta nu t_a`` with ``a_L = 1.25643`` (the Lamb--Oseen radius of maximum
@@ -93,7 +100,9 @@ class UVLMOptions:
             a numerical guard only (its effect on the influence matrix is < 1e-10).
         lamb_oseen_a: a_L of the Lamb--Oseen core growth r_c^2 = r0^2 + 4 a_L delta nu t.
         squire_a1: Squire's coefficient a_1 in delta = 1 + a_1 |Gamma| / nu, in [0, 1e-2].
-        lev_suction: add the leading-edge suction analogy force (see :func:`_panel_loads`).
+        lev_suction: False: the leading-edge suction acts in the wing plane (attached flow);
+            True: Polhamus' analogy, the suction rotated normal to the wing (see
+            :func:`_panel_loads`).
         wake_max_age: drop wake rings older than this (s); None keeps the whole wake.  The
             far-wake treatment: with it the cost per step stays flat.
         shed_offset_fraction: the shedding line (trailing leg of the trailing-edge rings, where
@@ -104,7 +113,7 @@ class UVLMOptions:
         min_shed_ratio, max_shed_ratio: allowed range of the trailing-edge displacement per
             step in mean panel chords (module docstring).
         max_induced_speed_ratio: a wake vertex faster than this times the fastest panel speed
-            relative to the air is a blow-up (ConvergenceError).
+            relative to the air so far in the run is a blow-up (ConvergenceError).
     """
 
     rho: float = 1.225
@@ -343,9 +352,15 @@ class _Surface:
         self.dc = dc.ravel()
         self.db = db.ravel()
         self.area = lat.areas.ravel().copy()
-        le_len = np.linalg.norm(c[0, 1:] - c[0, :-1], axis=-1)
-        # Polhamus/Lamar suction per strip: pi/16 rho Gamma_0^2 l_LE^2 / S_0 (see _panel_loads).
-        self.lev_coeff = np.pi / 16.0 * le_len**2 / lat.areas[0]
+        le_vec = c[0, 1:] - c[0, :-1]
+        le_len = np.linalg.norm(le_vec, axis=-1)
+        # In-plane direction of the leading-edge suction: normal to the leading edge, forward.
+        sd = np.cross(lat.normals[0], le_vec / le_len[:, None])
+        sd *= -np.sign(np.einsum("ij,ij->i", sd, chord_vec[0]))[:, None]
+        self.loc_suction_dir = np.ascontiguousarray(sd / np.linalg.norm(sd, axis=1)[:, None])
+        self.loc_le_mid = np.ascontiguousarray(0.5 * (c[0, 1:] + c[0, :-1]))
+        # Leading-edge suction per strip: rho Gamma_0^2 l_LE^2 / (4 S_0) (see _panel_loads).
+        self.lev_coeff = 0.25 * le_len**2 / lat.areas[0]
         cp = lat.mean_panel_chord
         self.core0_sq = (options.wake_core_fraction * cp) ** 2
         self.bound_core_sq = (options.bound_core_fraction * cp) ** 2
@@ -381,6 +396,8 @@ class _Surface:
         self.tau_i = self.loc_tau_i @ R.T
         self.tau_j = self.loc_tau_j @ R.T
         self.bound_mid = self.loc_bound_mid @ R.T + p
+        self.suction_dir = self.loc_suction_dir @ R.T
+        self.le_mid = self.loc_le_mid @ R.T + p
         self.rings = np.ascontiguousarray(self.loc_rings @ R.T + p)
         self.v_colloc = v + np.cross(omega, self.colloc - p)
         self.a_te = None
@@ -513,15 +530,23 @@ def _panel_loads(
     the bound-vortex midpoint (1/4 panel), the spanwise and ``dG/dt`` parts at the ring centroid
     (the collocation point).
 
-    Leading-edge suction analogy (``lev_suction``): for each chordwise strip the leading-edge
-    singularity of thin-airfoil theory, ``gamma ~ C / sqrt(x)``, is estimated from the first
-    ring, whose circulation is the vorticity of the first panel,
-    ``G_0 = int_0^dc C/sqrt(x) dx = 2 C sqrt(dc)``; the suction force per unit leading-edge
-    length is ``pi rho C^2 / 4`` (K&P sec. 5.3; Lamar 1974, NASA TN D-7757).  With
-    ``dc = S_0 / l_LE`` the strip's suction is ``F_s = pi/16 rho G_0^2 l_LE^2 / S_0``.  As in
-    Polhamus' analogy (NASA TN D-3767, 1966) it is rotated to act normal to the wing on the
-    suction side, ``sign(G_0) F_s n_0``, at the bound-vortex midpoint of the first panel, and
-    added to that panel's pressure jump.
+    Leading-edge suction.  The pressure jump gives the normal force only; the square-root
+    singularity of the vorticity at a sharp leading edge, ``gamma ~ C / sqrt(x)``, adds a force
+    ``pi rho C^2 / 4`` per unit leading-edge length (K&P sec. 5.3 and 13.12, eq. 13.39 accounts
+    for it in the drag; Lamar 1974, NASA TN D-7757).  ``C`` is estimated per chordwise strip
+    from the first ring: on a 1/4--3/4 lattice the first bound vortex of a square-root
+    singularity is ``G_0 = C sqrt(pi dc)`` (not the panel integral ``2 C sqrt(dc)``; the ratio
+    of discrete to exact 2-D suction converges to 1 with nc, see ``docs/validation/uvlm.md``).
+    With ``dc = S_0 / l_LE`` the strip's suction is ``F_s = rho G_0^2 l_LE^2 / (4 S_0)``.
+
+    * ``lev_suction=False`` (attached flow): ``F_s`` acts in the wing plane, normal to the
+      leading edge, forward -- the potential-flow suction (d'Alembert: zero drag in 2-D).
+    * ``lev_suction=True`` (leading-edge suction analogy, Polhamus 1966, NASA TN D-3767): the
+      suction is not realised; a leading-edge vortex produces the same force normal to the
+      wing on the suction side, ``sign(G_0) F_s n_0``; it is added to the first panel's
+      pressure jump.
+
+    Both act at the strip's leading-edge midpoint.
     """
     rho = options.rho
     g = s.gamma
@@ -542,17 +567,22 @@ def _panel_loads(
     db = s.db.reshape(nc, ns)
     p_chord = rho * qi * dg_i / dc
     p_rest = rho * (qj * dg_j / db + dgamma_dt)
+    g0 = g[0]
+    suction = rho * s.lev_coeff * g0**2  # (ns,) leading-edge suction per strip (N)
     p_lev = np.zeros((nc, ns))
     if options.lev_suction:
-        g0 = g[0]
-        p_lev[0] = np.sign(g0) * rho * s.lev_coeff * g0**2 / s.area[:ns]
+        p_lev[0] = np.sign(g0) * suction / s.area[:ns]
+        f_le = (np.sign(g0) * suction)[:, None] * s.normals[:ns]
+    else:
+        f_le = suction[:, None] * s.suction_dir
     area = s.area
     n = s.normals
-    f_chord = ((p_chord + p_lev).ravel() * area)[:, None] * n
+    f_chord = (p_chord.ravel() * area)[:, None] * n
     f_rest = (p_rest.ravel() * area)[:, None] * n
-    force = f_chord.sum(axis=0) + f_rest.sum(axis=0)
+    force = f_chord.sum(axis=0) + f_rest.sum(axis=0) + f_le.sum(axis=0)
     moment = np.cross(s.bound_mid - s.p, f_chord).sum(axis=0)
     moment += np.cross(s.colloc - s.p, f_rest).sum(axis=0)
+    moment += np.cross(s.le_mid - s.p, f_le).sum(axis=0)
     return p_chord + p_rest + p_lev, force, moment
 
 
@@ -710,8 +740,10 @@ class UVLMSolver:
                  for kind in ("wake", "bound")], axis=1,
             )
         self._freestream_prev = vinf
+        # Running maximum: a wing momentarily at rest (stroke reversal) is no reference.
         self._u_ref = max(
-            float(np.linalg.norm(vinf - s.v_colloc, axis=1).max()) for s in self._surf
+            [self._u_ref]
+            + [float(np.linalg.norm(vinf - s.v_colloc, axis=1).max()) for s in self._surf]
         )
         for s in self._surf:
             s.gamma_prev = s.gamma.copy()
@@ -956,14 +988,18 @@ def steady_solve(
     options: UVLMOptions | None = None,
     symmetry: bool = False,
     wake_length: float | None = None,
+    shed_offset: float | None = None,
 ) -> UVLMLoads:
     """Steady vortex-lattice solution of fixed lattices in a uniform ``freestream``.
 
     The wake of each lattice is one row of rings from the shedding line, straight along the
     freestream for ``wake_length`` (default 1000 x the largest lattice extent), carrying the
     trailing-edge circulation (steady Kutta condition) -- the ring equivalent of the horseshoe
-    VLM.  Loads as in the UVLM (:func:`_panel_loads`) with ``dGamma/dt = 0``.  ``poses``
-    (default: identity) must have zero velocities.
+    VLM.  The shedding line is the lattice's quarter-panel ring leg, or, with ``shed_offset``
+    (m), the trailing edge moved that far along the freestream -- the geometry the UVLM reaches
+    in a steady stream (``shed_offset_fraction * |V_inf| dt``).  Loads as in the UVLM
+    (:func:`_panel_loads`) with ``dGamma/dt = 0``.  ``poses`` (default: identity) must have
+    zero velocities.
     """
     lattices = _check_lattices(lattices)
     options = options if options is not None else UVLMOptions()
@@ -978,13 +1014,13 @@ def steady_solve(
         if np.any(w != 0) or np.any(v != 0):
             raise ParameterError(f"poses[{k}]: omega and v must be zero for a steady solution")
     surf = [_Surface(lat, options) for lat in lattices]
+    direction = vinf / speed
     for s, pose in zip(surf, poses, strict=True):
-        s.place(pose)
+        s.place(pose, None if shed_offset is None else float(shed_offset) * direction)
     offsets = np.cumsum([0] + [s.n for s in surf])
-    a = _assemble(surf, offsets, symmetry, own_cached=False)
+    a = _assemble(surf, offsets, symmetry, own_cached=shed_offset is not None)
     if wake_length is None:
         wake_length = 1e3 * max(float(np.ptp(s.rings.reshape(-1, 3), axis=0).max()) for s in surf)
-    direction = vinf / speed
     for s in surf:
         s.wake_verts = np.ascontiguousarray(
             np.stack([s.rings[-1], s.rings[-1] + wake_length * direction])

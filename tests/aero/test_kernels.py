@@ -1,0 +1,182 @@
+"""Numba kernels against analytic Biot--Savart results and the plain-numpy reference."""
+
+import math
+
+import numpy as np
+import pytest
+
+from insectdyn.aero import kernels
+from insectdyn.aero import numpy_reference as ref
+
+REL = 1e-12  # numba vs numpy: same formula, different operation order -> round-off only
+
+
+def _rel_err(a, b):
+    return np.abs(a - b).max() / np.abs(b).max()
+
+
+@pytest.fixture(scope="module")
+def random_segments():
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=(300, 3))
+    b = a + 0.3 * rng.normal(size=(300, 3))
+    g = rng.normal(size=300)
+    rc2 = rng.uniform(1e-4, 1e-2, size=300)
+    pts = rng.normal(size=(200, 3)) * 2.0
+    return pts, a, b, g, rc2
+
+
+def test_induced_velocity_equals_numpy_reference(random_segments):
+    pts, a, b, g, rc2 = random_segments
+    u = kernels.induced_velocity(pts, a, b, g, rc2)
+    assert _rel_err(u, ref.segment_velocity(pts, a, b, g, rc2)) < REL
+
+
+def test_parallel_and_serial_paths_agree(random_segments):
+    pts, a, b, g, rc2 = random_segments
+    soa = kernels.pack_segments(a, b, g, rc2)
+    big = np.repeat(pts, 10, axis=0)  # above the parallel threshold
+    assert big.shape[0] * soa.shape[1] >= kernels._PARALLEL_WORK
+    u_par = kernels.induced_velocity_soa(big, soa)
+    u_ser = kernels.induced_velocity_soa(pts, soa)
+    assert pts.shape[0] * soa.shape[1] < kernels._PARALLEL_WORK
+    assert _rel_err(u_par[::10], u_ser) < REL
+
+
+def test_single_segment_function_matches_block(random_segments):
+    pts, a, b, g, rc2 = random_segments
+    u = kernels.segment_velocity(pts[0], a[0], b[0], g[0], rc2[0])
+    assert _rel_err(u, ref.segment_velocity(pts[:1], a[:1], b[:1], g[:1], rc2[:1])[0]) < REL
+
+
+@pytest.mark.validation
+def test_long_segment_is_a_vatistas_line_vortex():
+    """Mid-plane of a long segment: u = Gamma/(2 pi) h / sqrt(rc^4 + h^4) (Vatistas n = 2),
+    i.e. Gamma/(2 pi h) outside the core; the segment's finite length L gives a relative
+    deficit 1 - L/sqrt(L^2 + 4h^2) ~ 2 h^2 / L^2 (the cos terms of K&P eq. 10.115)."""
+    half = 1e3
+    gam, rc = 2.0, 0.1
+    for h in (0.05, 0.1, 0.3, 3.0):
+        u = kernels.segment_velocity(np.array([0.0, h, 0.0]), np.array([-half, 0.0, 0.0]),
+                                     np.array([half, 0.0, 0.0]), gam, rc**2)
+        exact = gam / (2 * np.pi) * h / math.sqrt(rc**4 + h**4) * half / math.hypot(half, h)
+        assert u[2] == pytest.approx(exact, rel=1e-12)
+        assert abs(u[0]) + abs(u[1]) < 1e-15 * abs(exact)
+
+
+@pytest.mark.validation
+def test_square_ring_centre_velocity():
+    """Centre of a square ring of side a: |u| = 2 sqrt(2) Gamma / (pi a) along the normal
+    (four segments, each Gamma/(4 pi a/2) (cos 45 + cos 45))."""
+    a, gam = 0.4, 1.3
+    grid = np.array([[[0, 0, 0], [0, a, 0]], [[-a, 0, 0], [-a, a, 0]]], dtype=float)
+    centre = np.array([[-a / 2, a / 2, 0.0]])
+    w = kernels.ring_influence_matrix(centre, np.array([[0.0, 0.0, 1.0]]), grid, gam, 1e-20)
+    # Positive circulation of the lattice convention is a downwash (-normal) inside the ring.
+    assert w[0, 0] == pytest.approx(-2 * math.sqrt(2) * gam / (np.pi * a), rel=1e-13)
+
+
+def test_singular_points_give_zero_not_nan():
+    a, b = np.array([[0.0, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]])
+    g, rc2 = np.array([1.0]), np.array([0.0])  # no core at all
+    pts = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0], [-3.0, 0, 0]])  # ends, line
+    u = kernels.induced_velocity(pts, a, b, g, rc2)
+    assert np.all(u == 0.0)
+    # A zero-length segment induces nothing.
+    assert np.all(kernels.induced_velocity(pts + 0.3, a, a, g, rc2) == 0.0)
+    # With a core, a point on the segment itself is regular (and zero by symmetry).
+    u = kernels.induced_velocity(np.array([[0.5, 0, 0]]), a, b, g, np.array([1e-4]))
+    assert np.all(np.isfinite(u)) and np.all(u == 0.0)
+
+
+def test_core_bounds_the_velocity_near_a_segment():
+    a, b = np.array([[-1.0, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]])
+    rc = 0.01
+    h = np.geomspace(1e-8, 1.0, 60)
+    pts = np.stack([np.zeros_like(h), h, np.zeros_like(h)], axis=1)
+    u = np.linalg.norm(kernels.induced_velocity(pts, a, b, np.ones(1), np.array([rc**2])),
+                       axis=1)
+    # Vatistas n = 2 maximum, Gamma / (2 pi rc) / sqrt(2) at h = rc, never exceeded.
+    assert u.max() <= 1 / (2 * np.pi * rc) / math.sqrt(2) * (1 + 1e-9)
+    assert u[0] < 1e-3  # solid-body rotation inside the core
+
+
+def test_ring_influence_matrix_equals_reference():
+    rng = np.random.default_rng(2)
+    grid = np.zeros((4, 5, 3))
+    grid[..., 0] = -np.arange(4)[:, None] * 0.25
+    grid[..., 1] = np.arange(5)[None, :] * 0.3
+    grid += 0.02 * rng.normal(size=grid.shape)
+    pts = rng.normal(size=(15, 3))
+    nrm = rng.normal(size=(15, 3))
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    for sign in (1.0, -1.0):
+        for mirror in (False, True):
+            a = kernels.ring_influence_matrix(pts, nrm, grid, sign, 1e-6, mirror)
+            b = ref.ring_influence_matrix(pts, nrm, grid, sign, 1e-6, mirror)
+            assert _rel_err(a, b) < REL
+
+
+def test_merged_sheet_legs_equal_ring_by_ring_sum():
+    """Merged legs carry differences of ring circulations; with equal cores the field equals
+    the sum over every ring's four legs (K&P sec. 13.6)."""
+    rng = np.random.default_rng(3)
+    nr, ncol = 5, 4
+    verts = np.zeros((nr + 1, ncol + 1, 3))
+    verts[..., 0] = -np.arange(nr + 1)[:, None] * 0.2
+    verts[..., 1] = np.arange(ncol + 1)[None, :] * 0.25
+    verts += 0.02 * rng.normal(size=verts.shape)
+    gam = rng.normal(size=(nr, ncol))
+    rc2 = 1e-3
+    pts = rng.normal(size=(40, 3))
+    for sign in (1.0, -1.0):
+        for mirror in (False, True):
+            m = kernels.sheet_segment_count(nr, ncol)
+            soa = np.empty((kernels.SOA_ROWS, m))
+            end = kernels.pack_sheet_segments(verts, gam, sign, np.zeros(nr + 1), rc2, 0.0,
+                                              0.0, rc2, soa, 0, mirror)
+            assert end == m
+            u = kernels.induced_velocity_soa(pts, soa)
+            v = verts * np.array([1.0, -1.0, 1.0]) if mirror else verts
+            a, b, g = ref.ring_legs(v, gam, -sign if mirror else sign)
+            u_ref = ref.segment_velocity(pts, a, b, g, np.full(len(g), rc2))
+            assert _rel_err(u, u_ref) < 1e-11  # a longer sum: a little more round-off
+
+
+def test_core_growth_of_packed_wake_legs():
+    """rc^2 = r0^2 + 4 a_L nu (1 + a1 |Gamma| / nu) t per leg, with the leg's age."""
+    verts = np.zeros((3, 2, 3))
+    verts[:, 1, 1] = 1.0
+    verts[:, :, 0] = -np.arange(3)[:, None]
+    gam = np.array([[2.0], [0.5]])
+    ages = np.array([0.0, 0.1, 0.3])
+    r0sq, growth, squire, first = 1e-4, 4 * 1.25643 * 1.5e-5, 1e-4 / 1.5e-5, 1e-12
+    soa = np.empty((kernels.SOA_ROWS, kernels.sheet_segment_count(2, 1)))
+    kernels.pack_sheet_segments(verts, gam, 1.0, ages, r0sq, growth, squire, first, soa, 0,
+                                False)
+    # spanwise legs: rows 0, 1, 2 (strengths -2, 2-0.5, 0.5); chordwise: rows 0-1 x 2 columns
+    assert soa[7, 0] == first
+    assert soa[7, 1] == pytest.approx(r0sq + growth * (1 + squire * 1.5) * 0.1, rel=1e-14)
+    assert soa[7, 2] == pytest.approx(r0sq + growth * (1 + squire * 0.5) * 0.3, rel=1e-14)
+    assert soa[7, 3] == pytest.approx(r0sq + growth * (1 + squire * 2.0) * 0.05, rel=1e-14)
+    assert soa[7, 5] == pytest.approx(r0sq + growth * (1 + squire * 0.5) * 0.2, rel=1e-14)
+
+
+def test_dense_lu_solve_matches_numpy():
+    rng = np.random.default_rng(4)
+    for n in (1, 7, 60):
+        a = rng.normal(size=(n, n)) + n * np.eye(n) * rng.choice([-1, 1], size=n)
+        a = a[rng.permutation(n)]  # pivoting needed
+        b = rng.normal(size=n)
+        x, res = kernels.solve_dense(a, b)
+        assert _rel_err(x, np.linalg.solve(a, b)) < 1e-12
+        assert res < 1e-13
+        lu, piv = kernels.lu_factor(a)
+        bb = rng.normal(size=(n, 3))
+        assert _rel_err(kernels.lu_solve(lu, piv, bb), np.linalg.solve(a, bb)) < 1e-12
+
+
+def test_singular_system_reports_infinite_residual():
+    a = np.ones((3, 3))
+    _, res = kernels.solve_dense(a, np.array([1.0, 2.0, 3.0]))
+    assert not res < 1.0
