@@ -295,6 +295,9 @@ def uvlm_options(core: str, wake_max_age: float | None, lattice):
         # (unsteady_ring_vortex_lattice_method.py, _initialize_panel_vortices_at).
         if "shed_offset_fraction" in UVLMOptions.__dataclass_fields__:
             kwargs["shed_offset_fraction"] = 0.25
+        # Ptera convects its wake with the same cored kernel (no extra Krasny smoothing).
+        if "wake_smoothing_fraction" in UVLMOptions.__dataclass_fields__:
+            kwargs["wake_smoothing_fraction"] = 0.0
     return UVLMOptions(**kwargs)
 
 
@@ -433,6 +436,18 @@ def history_rms_difference(ptera: dict, ours: dict, steps_per_cycle: int) -> dic
     return out
 
 
+def insectdyn_source_digest() -> dict:
+    """SHA-1 (first 12 hex digits) of the UVLM source files, to tie a record to the code."""
+    import hashlib
+
+    aero = REPO / "insectdyn" / "aero"
+    return {
+        name: hashlib.sha1((aero / name).read_bytes()).hexdigest()[:12]
+        for name in ("kernels.py", "lattice.py", "uvlm.py")
+        if (aero / name).exists()
+    }
+
+
 def summarise(case: Case, args, ptera: dict, runs: list[dict], kin_error: float) -> dict:
     """The record written to the results file and printed as a table."""
     p_mean = ptera["mean_last_cycle"]
@@ -462,12 +477,6 @@ def summarise(case: Case, args, ptera: dict, runs: list[dict], kin_error: float)
                         o_mean["lift_per_wing_N"], _ptera_per_wing(ptera, case, "lift"), strict=True
                     )
                 ],
-                "thrust_rel_diff_to_ptera_normal_part": relative(
-                    o_mean["thrust_N"], ptera["mean_last_cycle_normal_part"]["thrust_N"]
-                ),
-                "lift_rel_diff_to_ptera_normal_part": relative(
-                    o_mean["lift_N"], ptera["mean_last_cycle_normal_part"]["lift_N"]
-                ),
                 "history_rms_rel_diff": history_rms_difference(ptera, ours, args.steps_per_cycle),
             }
         )
@@ -487,6 +496,8 @@ def summarise(case: Case, args, ptera: dict, runs: list[dict], kin_error: float)
         else "free, no truncation",
         "core": args.core,
         "kinematics_max_corner_error_m": kin_error,
+        "angular_velocity_max_error_rad_s": check_angular_velocity(case, args.steps_per_cycle),
+        "insectdyn_source_sha1": insectdyn_source_digest(),
         "ptera": {k: v for k, v in ptera.items() if k not in strip},
         "insectdyn": [{k: v for k, v in r.items() if k not in strip} for r in runs],
         "comparison": comparisons,
@@ -550,15 +561,6 @@ def print_table(record: dict) -> None:
             ("lift [mN]", "lift_N", cmp["lift_rel_diff"]),
         ):
             print(f"  {label:22s}{pm[key] * 1e3:14.3f}{om[key] * 1e3:14.3f}{diff * 100:17.2f}%")
-        pn = p["mean_last_cycle_normal_part"]
-        print(
-            f"  {'  normal part only':22s}{pn['thrust_N'] * 1e3:14.3f}{'':14s}"
-            f"{cmp['thrust_rel_diff_to_ptera_normal_part'] * 100:17.2f}%  (thrust)"
-        )
-        print(
-            f"  {'':22s}{pn['lift_N'] * 1e3:14.3f}{'':14s}"
-            f"{cmp['lift_rel_diff_to_ptera_normal_part'] * 100:17.2f}%  (lift)"
-        )
         print(
             f"  last-cycle history RMS difference: thrust "
             f"{cmp['history_rms_rel_diff']['thrust'] * 100:.2f} %, lift "
@@ -569,20 +571,31 @@ def print_table(record: dict) -> None:
             f"Ptera {p['warmup_s']:.2f} s; wake rings at end: Ptera {p['wake_rings_end']}, "
             f"insectdyn {ours['wake_rings_end']}"
         )
+    pn, pm = p["mean_last_cycle_normal_part"], p["mean_last_cycle"]
+    print(
+        f"\n  Ptera's panel-normal force part: thrust {pn['thrust_N'] * 1e3:.3f} mN, lift "
+        f"{pn['lift_N'] * 1e3:.3f} mN; the in-plane rest (leading-edge suction of its "
+        f"Kutta-Joukowski leg forces) is {1 - pn['thrust_N'] / pm['thrust_N']:.0%} of its thrust"
+    )
     gaps = record["insectdyn"][0]["core_model_gaps"]
     if gaps:
         print("\n  core-model differences no insectdyn option removes:")
         for gap in gaps:
             print(f"    - {gap}")
-    best = record["comparison"][0]
-    ok_speed = best["ratio_wall"] >= TARGET_SPEEDUP
-    ok_force = max(abs(best["thrust_rel_diff"]), abs(best["lift_rel_diff"])) <= (
-        TARGET_FORCE_DIFFERENCE
-    )
     print(
-        f"\n  targets: >= {TARGET_SPEEDUP:.0f}x faster: {'met' if ok_speed else 'NOT met'}; "
-        f"mean forces within {TARGET_FORCE_DIFFERENCE:.0%}: {'met' if ok_force else 'NOT met'}"
+        f"\n  targets: >= {TARGET_SPEEDUP:.0f}x faster (wall), mean thrust and lift within "
+        f"{TARGET_FORCE_DIFFERENCE:.0%}:"
     )
+    for ours, cmp in zip(record["insectdyn"], record["comparison"], strict=True):
+        label = f"{ours['threads']} thread(s)" + (", symmetry image" if ours["symmetry"] else "")
+        ok_speed = cmp["ratio_wall"] >= TARGET_SPEEDUP
+        ok_force = (
+            max(abs(cmp["thrust_rel_diff"]), abs(cmp["lift_rel_diff"])) <= TARGET_FORCE_DIFFERENCE
+        )
+        print(
+            f"    insectdyn {label:28s} {cmp['ratio_wall']:6.1f}x "
+            f"{'met' if ok_speed else 'NOT met':8s} forces {'met' if ok_force else 'NOT met'}"
+        )
 
 
 def save(record: dict, key: str) -> None:

@@ -45,8 +45,8 @@ class AeroModel(ABC):
     def commit(self, t: float, q: np.ndarray, v: np.ndarray) -> None:  # noqa: B027
         """Advance internal state to the accepted step ending at ``t`` (stateful models)."""
 
-    def reset(self) -> None:  # noqa: B027
-        """Forget internal state (a wake) before a new run."""
+    def reset(self, dt: float | None = None) -> None:  # noqa: B027
+        """Forget internal state (a wake) before a new run; ``dt`` is the run's first step."""
 
 
 def available_models() -> tuple[str, ...]:
@@ -58,7 +58,7 @@ def resolve_aero(aero: str | AeroModel | None, model: InsectModel) -> AeroModel 
     if aero is None:
         return None
     if isinstance(aero, AeroModel):
-        return aero.bind(model)
+        return aero if aero.model is model else aero.bind(model)  # keep a bound one's state
     if aero == "qs":
         from insectdyn.aero.quasi_steady import QuasiSteady
 

@@ -111,3 +111,22 @@ def lumped_vortex_wagner_2d(n_panels: int, dt_c: float, s_max: float,
     # Steady limit of the same model: Gamma = pi sin(alpha) exactly (the 1/4-3/4 rule), the
     # tangential stream cos(alpha).
     return s, lift / (np.pi * np.sin(alpha) * np.cos(alpha))
+
+
+def trefftz_induced_drag_symmetric(te_circulation, y_edges, rho):
+    """Induced drag (N) of a half wing and its mirror image from the Trefftz plane.
+
+    ``te_circulation`` (ns,) trailing-edge ring circulations, ``y_edges`` (ns+1,) strip edges of
+    the half wing from the symmetry plane (y >= 0).  The trailing vortices at the strip edges
+    of the full span induce ``w(y) = sum_k g_k / (2 pi (y - y_k))`` at the strip centres and
+    ``D_i = rho/2 sum Gamma w dy`` (Katz & Plotkin sec. 8.2; far-wake energy, independent of
+    the near-field pressure and suction).
+    """
+    g = np.asarray(te_circulation, dtype=float)
+    y = np.asarray(y_edges, dtype=float)
+    ye = np.concatenate([-y[::-1], y[1:]])
+    ge = np.concatenate([g[::-1], g])
+    trailing = np.diff(np.concatenate([[0.0], ge, [0.0]]))
+    yc = 0.5 * (ye[1:] + ye[:-1])
+    w = np.array([np.sum(trailing / (2 * np.pi * (yy - ye))) for yy in yc])
+    return abs(0.5 * rho * np.sum(ge * w * np.diff(ye)))

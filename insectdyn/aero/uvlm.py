@@ -41,6 +41,16 @@ panel chord.  Bound rings carry a core of ``bound_core_fraction`` (a guard again
 the influence matrix and the loads, and the wake's initial core ``r0`` when the velocity is
 evaluated at wake vertices, so that wake vertices approaching a wing see a regular field.
 
+Wake desingularisation.  A discrete vortex sheet with thin cores is ill-posed (Kelvin--Helmholtz;
+Krasny 1986, J. Comput. Phys. 65:292): in hover, where the wing re-enters its wake at every
+stroke reversal, round-off differences between two mathematically identical set-ups (half model
+and explicit pair) grew about tenfold per step after the first reversal and changed cycle-mean
+forces by 10--20 % (docs/validation/uvlm.md).  As in Krasny's delta-method, every segment's core
+is floored at ``delta = wake_smoothing_fraction x mean chord`` (default 0.5) when the velocity
+is evaluated at wake vertices (the wake's self-induced motion); the wake's influence on the wing
+keeps the physical core.  delta is a fixed length, not a fraction of the panel size, so that
+refining the lattice or the time step converges to one regularised model.
+
 Shedding rule (a time step that is much too long or too short for the lattice):
 ``q = max over trailing-edge points of |dx_TE - V_inf dt| / c_p`` with ``c_p`` the mean panel
 chord (area / (span nc)) must not exceed ``max_shed_ratio`` (default 10) in any step -- beyond it
@@ -98,6 +108,11 @@ class UVLMOptions:
         wake_core_fraction: initial wake core radius r0 / mean panel chord, in (0, 1].
         bound_core_fraction: bound-ring core / mean panel chord, in (0, wake_core_fraction];
             a numerical guard only (its effect on the influence matrix is < 1e-10).
+        wake_smoothing_fraction: desingularisation of the wake's self-induced motion (Krasny
+            1986): when the velocity is evaluated at wake vertices every segment's core is at
+            least ``delta = wake_smoothing_fraction x mean chord`` (area / span), in [0, 2];
+            the physical core above is kept for the wake's influence on the wing.  Without it
+            a hovering wing's wake is chaotic (module docstring).
         lamb_oseen_a: a_L of the Lamb--Oseen core growth r_c^2 = r0^2 + 4 a_L delta nu t.
         squire_a1: Squire's coefficient a_1 in delta = 1 + a_1 |Gamma| / nu, in [0, 1e-2].
         lev_suction: False: the leading-edge suction acts in the wing plane (attached flow);
@@ -122,6 +137,7 @@ class UVLMOptions:
     prescribed_wake_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     wake_core_fraction: float = 0.1
     bound_core_fraction: float = 1e-6
+    wake_smoothing_fraction: float = 0.5
     lamb_oseen_a: float = 1.25643
     squire_a1: float = 1e-4
     lev_suction: bool = False
@@ -150,6 +166,11 @@ class UVLMOptions:
             raise ParameterError(
                 f"UVLMOptions.min_shed_ratio ({self.min_shed_ratio}) must be < max_shed_ratio "
                 f"({self.max_shed_ratio})"
+            )
+        v = self.wake_smoothing_fraction
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= 2.0):
+            raise ParameterError(
+                f"UVLMOptions.wake_smoothing_fraction must be in [0, 2], got {v!r}"
             )
         v = self.shed_offset_fraction
         if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= 1.0):
@@ -365,6 +386,7 @@ class _Surface:
         self.core0_sq = (options.wake_core_fraction * cp) ** 2
         self.bound_core_sq = (options.bound_core_fraction * cp) ** 2
         self.panel_chord = cp
+        self.smooth_sq = (options.wake_smoothing_fraction * lat.area / lat.span_length) ** 2
         # Own influence matrix in local coordinates (invariant under rigid motion).
         self.a_own = kernels.ring_influence_matrix(
             self.loc_colloc, self.loc_normals, self.loc_rings, self.sign, self.bound_core_sq,
@@ -489,6 +511,7 @@ def _pack(surfaces: Sequence[_Surface], which: str, t: float, options: UVLMOptio
             # Cores: at collocation points the bound legs and the coincident first wake row use
             # the (negligible) bound core; at wake vertices both use the wake's initial core.
             first = s.core0_sq if convect else s.bound_core_sq
+            k0 = k
             if which == "bound":
                 k = kernels.pack_sheet_segments(
                     s.rings, s.gamma, s.sign, np.zeros(s.nc + 1), first, 0.0, 0.0, first, out,
@@ -501,6 +524,8 @@ def _pack(surfaces: Sequence[_Surface], which: str, t: float, options: UVLMOptio
                     s.core0_sq if core0 is None else core0, growth, squire, first, out, k,
                     mirror,
                 )
+            if convect:  # Krasny desingularisation of the wake's self-induced motion
+                np.maximum(out[7, k0:k], s.smooth_sq, out=out[7, k0:k])
     return out
 
 

@@ -42,6 +42,7 @@ class Trajectory:
     wing_power: np.ndarray
     aero: str = "none"
     meta: dict = field(default_factory=dict)
+    aero_frames: list[dict] | None = None  # per-time scene layers of a UVLM run (viewer)
 
     def body_state(self, k: int = -1) -> BodyState:
         return BodyState(self.q[k, :7], self.v[k, :6])
@@ -110,12 +111,14 @@ class _Stepper:
 def simulate(model: InsectModel, kinematics: WingKinematics, aero: str | AeroModel | None = None,
              t_end: float | None = None, x0: BodyState | None = None, gravity: bool = True,
              steps_per_cycle: int = 100, method: str = "rk4", rtol: float = 1e-8,
-             ) -> Trajectory:
-    """Simulate free flight from ``x0`` (default: at rest, level) for ``t_end`` (default one
-    wingbeat), wings following ``kinematics``.
+             t0: float = 0.0, continue_aero: bool = False) -> Trajectory:
+    """Simulate free flight from ``x0`` (default: at rest, level) at time ``t0`` for ``t_end``
+    (default one wingbeat), wings following ``kinematics``.
 
     ``method="rk4"``: RKMK4 with ``steps_per_cycle`` steps per wingbeat; ``"adaptive"``: RKMK4
     with step-doubling error control to ``rtol`` (stateless aerodynamics only).
+    ``continue_aero=True`` keeps the state (wake) of an ``AeroModel`` object from a previous run
+    that ended at ``t0`` instead of starting a new one.
     """
     if t_end is None:
         t_end = kinematics.period
@@ -130,35 +133,47 @@ def simulate(model: InsectModel, kinematics: WingKinematics, aero: str | AeroMod
     if not isinstance(x0, BodyState):
         raise ParameterError("x0: must be an insectdyn.BodyState (e.g. a TrimResult's x0)")
     aero_model = resolve_aero(aero, model)
-    if aero_model is not None:
-        aero_model.reset()
+    if aero_model is not None and not continue_aero:
+        aero_model.reset(kinematics.period / steps_per_cycle)
         if method == "adaptive" and aero_model.stateful:
             raise ParameterError(f"method: 'adaptive' needs a stateless aero model, "
                                  f"{aero_model.name} has a wake; use 'rk4'")
     stepper = _Stepper(model, kinematics, aero_model, gravity)
+    committed: list[np.ndarray] = []  # a wake model's wrenches at each accepted time
 
-    def commit(t, q_b, v_b):
+    def commit(t, q_b, v_b, advance=True):
         if aero_model is not None and aero_model.stateful:
-            q, v, _ = full_state(model, q_b, v_b, kinematics.evaluate(t))
-            aero_model.commit(t, q, v)
+            q, v, qdd = full_state(model, q_b, v_b, kinematics.evaluate(t))
+            if advance:
+                aero_model.commit(t, q, v)
+            committed.append(aero_model.wrenches(t, q, v, np.r_[np.zeros(6), qdd],
+                                                 stepper.data).copy())
 
     if method == "rk4":
         n = max(1, round(t_end * kinematics.frequency_hz * steps_per_cycle))
-        times = np.linspace(0.0, t_end, n + 1)
-        commit(0.0, x0.q_base, x0.v_base)
+        times = np.linspace(t0, t0 + t_end, n + 1)
+        commit(t0, x0.q_base, x0.v_base, advance=not continue_aero)
         qb, vb = integrate_fixed(stepper.accel, x0.q_base, x0.v_base, times, on_step=commit)
     else:
-        times, qb, vb = integrate_adaptive(stepper.accel, x0.q_base, x0.v_base, 0.0, t_end,
+        times, qb, vb = integrate_adaptive(stepper.accel, x0.q_base, x0.v_base, t0, t0 + t_end,
                                            rtol=rtol, dt0=kinematics.period / steps_per_cycle)
-    return _record(stepper, times, qb, vb, aero_model)
+    return _record(stepper, times, qb, vb, aero_model, committed)
 
 
-def _record(stepper: _Stepper, times, qb, vb, aero_model) -> Trajectory:
+def _record(stepper: _Stepper, times, qb, vb, aero_model, committed) -> Trajectory:
+    """Full states, wrenches, torques and power at the accepted times. A wake model is not
+    re-evaluated (its state has moved on): its committed wrenches are used."""
     model = stepper.model
     nj = model.pin_model.njoints
     qs, vs, ws, taus = [], [], [], []
-    for t, q_b, v_b in zip(times, qb, vb, strict=True):
-        q, v, _, tau, w = stepper.evaluate(t, q_b, v_b)
+    for k, (t, q_b, v_b) in enumerate(zip(times, qb, vb, strict=True)):
+        if committed:
+            w = committed[k]
+            q, v, qdd = full_state(model, q_b, v_b, stepper.kin.evaluate(t))
+            _, tau = hybrid_dynamics(stepper.pin_model, stepper.data, q, v, qdd,
+                                     w)
+        else:
+            q, v, _, tau, w = stepper.evaluate(t, q_b, v_b)
         qs.append(q)
         vs.append(v)
         taus.append(tau)
@@ -169,9 +184,11 @@ def _record(stepper: _Stepper, times, qb, vb, aero_model) -> Trajectory:
         for (s, _), iv in model.wing_v_index.items():
             if s == side:
                 power[:, k] += taus_arr[:, iv - 6] * vs_arr[:, iv]
+    frames = getattr(aero_model, "frames", None) or None
     return Trajectory(t=np.asarray(times), q=np.array(qs), v=vs_arr, wrenches=np.array(ws),
                       joint_torques=taus_arr, wing_power=power,
-                      aero="none" if aero_model is None else aero_model.name)
+                      aero="none" if aero_model is None else aero_model.name,
+                      aero_frames=frames)
 
 
 def centroidal_momentum(model: InsectModel, traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:

@@ -115,13 +115,15 @@ def tethered_average(model: InsectModel, kin: WingKinematics, aero: AeroModel,
     R = pin.utils.rpyToMatrix(0.0, psi, 0.0)
     quat = pin.Quaternion(R).coeffs()
     v_b = np.r_[R.T @ np.array([vel_g[0], 0.0, vel_g[1]]), 0.0, omega_y, 0.0]
-    aero.reset()
     dt = kin.period / n_steps
+    aero.reset(dt)
     total = np.zeros(6)
     for k in range(n_steps * n_cycles):
         t = k * dt
         pos = np.array([vel_g[0], 0.0, vel_g[1]]) * t
         q, v, qdd = full_state(model, np.r_[pos, quat], v_b, kin.evaluate(t))
+        if aero.stateful:
+            aero.commit(t, q, v)  # advance the wake to t, then read its loads
         w = aero.wrenches(t, q, v, np.r_[np.zeros(6), qdd], d)
         if k >= n_steps * (n_cycles - 1):
             pin.forwardKinematics(m, d, q)
@@ -129,8 +131,6 @@ def tethered_average(model: InsectModel, kin: WingKinematics, aero: AeroModel,
                 if np.any(w[jid]):
                     bMi = d.oMi[1].actInv(d.oMi[jid])
                     total += bMi.act(pin.Force(w[jid])).vector
-        if aero.stateful:
-            aero.commit(t + dt, q, v)
     return total / n_steps
 
 

@@ -1,0 +1,158 @@
+"""The UVLM behind the aerodynamic interface: ``aero="uvlm"``.
+
+Each wing link carries a vortex-ring lattice of the model's planform in its link frame (x toward
+the leading edge, y spanwise, z normal), so a lattice's pose is the wing joint's placement and its
+loads, taken about the lattice origin (the hinge), are the joint's wrench. The wake lives in the
+ground frame with the air at rest there and is carried from step to step and wingbeat to
+wingbeat; :meth:`UVLMAero.commit` advances it once per accepted time step and
+:meth:`UVLMAero.wrenches` returns the loads of the latest committed level (held over the step:
+the aerodynamic coupling of the time integration is first order in Δt, the wing motion itself is
+the exact prescribed one).
+
+For symmetric flight the default half model uses the left wing and its mirror image in the
+symmetry plane (:class:`~insectdyn.aero.uvlm.UVLMSolver` ``symmetry=True``), which the UVLM tests
+show equals the explicit pair; the right wing's wrench is the mirror of the left's (force
+reflected, moment reflected and negated, being an axial vector). The body must then stay in the
+plane y = 0 with no roll or yaw; otherwise a :class:`ParameterError` asks for ``half_model=False``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+
+from insectdyn.aero.base import AeroModel
+from insectdyn.aero.lattice import Lattice
+from insectdyn.aero.uvlm import UVLMLoads, UVLMOptions, UVLMSolver
+from insectdyn.errors import ParameterError
+from insectdyn.model.urdf import SIDES, InsectModel
+
+_MIRROR = np.diag([1.0, -1.0, 1.0])
+_PLANE_TOL = 1e-9  # m and rad: how far from the symmetry plane the half model tolerates
+
+
+class UVLMAero(AeroModel):
+    """Extended UVLM wings (no body aerodynamics yet); ``aero="uvlm"``.
+
+    Args:
+        nc, ns: chordwise and spanwise panels per wing.
+        options: :class:`UVLMOptions` (default: the extended UVLM of the paper, i.e. with the
+            leading-edge suction analogy, ρ from the parameter file).
+        half_model: left wing plus its mirror image (symmetric flight only).
+        record_frames: keep per-step panels, pressure jumps and wake segments (for the viewer).
+    """
+
+    name = "uvlm"
+    stateful = True
+
+    def __init__(self, nc: int = 4, ns: int = 8, options: UVLMOptions | None = None,
+                 half_model: bool = True, record_frames: bool = False):
+        super().__init__()
+        for field_name, n in (("nc", nc), ("ns", ns)):
+            if not (isinstance(n, int) and 1 <= n <= 200):
+                raise ParameterError(f"{field_name}: {n!r} out of allowed range [1, 200]")
+        self.nc, self.ns = nc, ns
+        self._options = options
+        self.half_model = bool(half_model)
+        self.record_frames = bool(record_frames)
+        self.frames: list[dict] = []
+        self.solver: UVLMSolver | None = None
+        self.dt_first = 1e-4
+        self._loads: UVLMLoads | None = None
+        self._wrench: np.ndarray | None = None
+        self._t_last: float | None = None
+        self._data: pin.Data | None = None
+
+    def bind(self, model: InsectModel) -> UVLMAero:
+        super().bind(model)
+        pf = model.geometry.planform
+        keep = pf.chord > 0  # a lattice needs a positive chord: a pointed tip station is
+        # dropped (for the hawkmoth the last 0.013 R, 0.3 % of the area)
+        self.left = Lattice.from_planform(pf.y[keep], pf.x_le[keep], pf.x_te[keep], self.nc,
+                                          self.ns)
+        self.lattices = [self.left] if self.half_model else [self.left, self.left.mirrored()]
+        # the paper's extended UVLM: leading-edge suction turned normal (Polhamus analogy)
+        opts = self._options or UVLMOptions(lev_suction=True)
+        if self._options is None:
+            opts = replace(opts, rho=model.params.air_density)
+        self.options = opts
+        self._data = model.pin_model.createData()
+        self.reset()
+        return self
+
+    def reset(self, dt: float | None = None) -> None:
+        if self.model is None:
+            return
+        self.solver = UVLMSolver(self.lattices, self.options, symmetry=self.half_model)
+        self._loads, self._wrench, self._t_last = None, None, None
+        self.frames = []
+        if dt is not None:
+            self.dt_first = float(dt)
+
+    def _poses(self, q: np.ndarray, v: np.ndarray):
+        m, d = self.model.pin_model, self._data
+        pin.forwardKinematics(m, d, q, v)
+        poses = []
+        sides = ("left",) if self.half_model else SIDES
+        for side in sides:
+            jid = self.model.wing_joint_id[(side, "rotation")]
+            M = d.oMi[jid]
+            vel = pin.getVelocity(m, d, jid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            poses.append((M.rotation.copy(), M.translation.copy(), vel.angular.copy(),
+                          vel.linear.copy()))
+        return poses
+
+    def _check_plane(self, q: np.ndarray) -> None:
+        R = pin.Quaternion(q[3:7]).toRotationMatrix()
+        off = max(abs(q[1]), abs(R[1, 0]), abs(R[1, 2]), abs(R[0, 1]), abs(R[2, 1]))
+        if off > _PLANE_TOL:
+            raise ParameterError(f"uvlm half model: the body left the symmetry plane (offset "
+                                 f"{off:.3g} > {_PLANE_TOL}); use UVLMAero(half_model=False)")
+
+    def commit(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        if self.half_model:
+            self._check_plane(q)
+        dt = self.dt_first if self._t_last is None else t - self._t_last
+        loads = self.solver.step(t, self._poses(q, v), dt)
+        self._t_last, self._loads = t, loads
+        self._wrench = self._joint_wrenches(loads)
+        if self.record_frames:
+            self.frames.append(self.frame())
+
+    def _joint_wrenches(self, loads: UVLMLoads) -> np.ndarray:
+        m, d = self.model.pin_model, self._data
+        out = np.zeros((m.njoints, 6))
+        f_l, m_l = loads.force[0], loads.moment[0]
+        per_side = {"left": (f_l, m_l)}
+        if self.half_model:
+            per_side["right"] = (_MIRROR @ f_l, -_MIRROR @ m_l)
+        else:
+            per_side["right"] = (loads.force[1], loads.moment[1])
+        for side, (f, mo) in per_side.items():
+            jid = self.model.wing_joint_id[(side, "rotation")]
+            R = d.oMi[jid].rotation
+            out[jid, :3], out[jid, 3:] = R.T @ f, R.T @ mo
+        return out
+
+    def wrenches(self, t, q, v, a, data) -> np.ndarray:
+        if self._wrench is None:
+            raise ParameterError("uvlm: wrenches requested before the first commit "
+                                 "(call reset() and commit(t0, q, v) first)")
+        return self._wrench
+
+    def frame(self) -> dict:
+        """Scene layers of the latest level: panels and Δp per wing, wake segments and Γ."""
+        panels = self.solver.panel_vertices()
+        dp = [p.ravel() for p in self.solver.pressure_jump]
+        if self.half_model:
+            panels = panels + [panels[0] * np.array([1.0, -1.0, 1.0])]
+            dp = dp + [dp[0].copy()]
+        seg, gamma = self.solver.wake_segments()
+        if self.half_model and len(seg):
+            # the image of a filament, drawn with its ends swapped, has the same circulation
+            image = (seg * np.array([1.0, -1.0, 1.0]))[:, ::-1]
+            seg, gamma = np.concatenate([seg, image]), np.concatenate([gamma, gamma])
+        return {"t": self._t_last, "wing_panels": panels, "wing_pressure": dp,
+                "wake_segments": seg, "wake_gamma": gamma}

@@ -1,0 +1,242 @@
+"""Trim and Floquet analysis for aerodynamic models without a CasADi form (the UVLM).
+
+The equations are those of :mod:`insectdyn.flight.trim` (same unknowns, same scaled residuals),
+evaluated by simulation with the numpy/Pinocchio path and solved by Newton's method with a
+forward-difference Jacobian, Broyden rank-one updates between Jacobians and a backtracking line
+search. The wake is carried from wingbeat to wingbeat:
+
+- ``"averaged"``: the tethered wingbeat mean of the last of ``1 + warmup`` wingbeats;
+- ``"periodic"``: free flight for ``warmup`` wingbeats from the unknown state, then the residual
+  over the next wingbeat, which starts from the state (and wake) the warm-up reached. The trimmed
+  ``x0`` is the state at the start of that wingbeat, i.e. of a wingbeat in a developed wake.
+
+:func:`floquet_numeric` differentiates the one-wingbeat map the same way, from the developed wake
+(copied for every perturbation), in the state (δu⁺, δw⁺, δq⁺, δΘ) of the CasADi Floquet analysis.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from insectdyn.aero.base import AeroModel, resolve_aero
+from insectdyn.dynamics.multibody import full_state
+from insectdyn.dynamics.state import BodyState
+from insectdyn.errors import ParameterError
+from insectdyn.flight.floquet_math import compare_with_averaged, floquet_from_monodromy
+from insectdyn.flight.simulate import Trajectory, simulate
+from insectdyn.flight.stability import (
+    FloquetResult,
+    StabilityResult,
+    reference_scales,
+    tethered_average,
+)
+from insectdyn.flight.trim import METHODS, TrimResult, check_speed
+from insectdyn.kinematics.wing import WingKinematics
+from insectdyn.model.urdf import InsectModel
+
+
+def _kin(kin: WingKinematics, p: np.ndarray) -> WingKinematics:
+    return kin.with_trim(frequency_hz=float(p[0]), phi_mean_deg=math.degrees(p[1]),
+                         alpha_mean_deg=math.degrees(p[2]))
+
+
+def _state(z: np.ndarray) -> BodyState:
+    vx, vz, wy, psi = z
+    quat = [0.0, math.sin(psi / 2), 0.0, math.cos(psi / 2)]
+    return BodyState(np.array([0.0, 0.0, 0.0, *quat]), np.array([vx, 0.0, vz, 0.0, wy, 0.0]))
+
+
+def _planar(q_base: np.ndarray, v_base: np.ndarray) -> np.ndarray:
+    """(v_x, v_z, ω_y, ψ) of a free-flyer state in the x–z plane."""
+    R = pin.Quaternion(q_base[3:]).toRotationMatrix()
+    return np.array([v_base[0], v_base[2], v_base[4], math.atan2(R[0, 2], R[0, 0])])
+
+
+def _last_wingbeat(model, kin, aero, x0, n_steps, warmup) -> tuple[Trajectory, Trajectory | None]:
+    warm = None
+    start, t0 = x0, 0.0
+    if warmup:
+        warm = simulate(model, kin, aero, t_end=warmup * kin.period, x0=x0,
+                        steps_per_cycle=n_steps)
+        start = warm.body_state(-1)
+        t0 = float(warm.t[-1])
+    last = simulate(model, kin, aero, t_end=kin.period, x0=start, steps_per_cycle=n_steps,
+                    t0=t0, continue_aero=warmup > 0)
+    return last, warm
+
+
+def _periodic_residual(model, kin0, aero, speed, U, n_steps, warmup):
+    def residual(z: np.ndarray) -> np.ndarray:
+        kin = _kin(kin0, z[:3])
+        last, _ = _last_wingbeat(model, kin, aero, _state(z[3:]), n_steps, warmup)
+        a = _planar(last.q[0, :7], last.v[0, :6])
+        b = _planar(last.q[-1, :7], last.v[-1, :6])
+        f = kin.frequency_hz
+        fm = last.flight_mechanics()
+        dx, dz = last.q[-1, 0] - last.q[0, 0], last.q[-1, 2] - last.q[0, 2]
+        theta_mean = np.trapezoid(fm["theta"], last.t) * f
+        return np.array([(b[0] - a[0]) / U, (b[1] - a[1]) / U, (b[2] - a[2]) / f,
+                         b[3] - a[3], (dx * f - speed) / U, dz * f / U,
+                         theta_mean - kin0.body_angle])
+    return residual
+
+
+def _averaged_residual(model, kin0, aero, speed, n_steps, warmup):
+    mg = model.mass * model.params.gravity
+    c_bar = model.geometry.planform.mean_chord
+
+    m = model.pin_model
+    d = m.createData()
+    quat = pin.Quaternion(pin.utils.rpyToMatrix(0.0, -kin0.body_angle, 0.0)).coeffs()
+
+    def gravity_hold(kin: WingKinematics) -> np.ndarray:
+        """Wingbeat mean of the base rows of g(q): the tether wrench that holds the weight."""
+        g = np.zeros(6)
+        for tau in np.arange(n_steps) / n_steps:
+            q, _, _ = full_state(model, np.r_[0.0, 0.0, 0.0, quat], np.zeros(6),
+                                 kin.evaluate(tau * kin.period))
+            g += pin.computeGeneralizedGravity(m, d, q)[:6]
+        return g / n_steps
+
+    def residual(p: np.ndarray) -> np.ndarray:
+        kin = _kin(kin0, p)
+        w = tethered_average(model, kin, aero, np.array([speed, 0.0]), 0.0, -kin0.body_angle,
+                             n_steps, 1 + warmup)
+        # mean tether wrench = gravity hold − aerodynamics (wing inertia averages out)
+        h = gravity_hold(kin) - w
+        return np.array([h[0] / mg, h[2] / mg, h[4] / (mg * c_bar)])
+    return residual
+
+
+def newton_broyden(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
+                   steps: np.ndarray, tol: float, max_iter: int,
+                   max_step: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, int]:
+    """Newton with a forward-difference Jacobian (step ``steps``), Broyden updates, a step
+    limited componentwise to ``max_step`` (a trust region: far from the root the linear model is
+    not to be believed) and backtracking; returns the best iterate, its residual and the
+    number of iterations."""
+    z, r = np.array(z0, float), residual(z0)
+    J = None
+    for it in range(1, max_iter + 1):
+        if np.max(np.abs(r)) <= tol:
+            return z, r, it - 1
+        if J is None:
+            J = np.column_stack([(residual(z + e) - r) / h for e, h in
+                                 zip(np.diag(steps), steps, strict=True)])
+        dz = np.linalg.lstsq(J, -r, rcond=None)[0]
+        if max_step is not None:
+            dz = dz / max(1.0, float(np.max(np.abs(dz) / max_step)))
+        lam, improved = 1.0, False
+        for _ in range(6):
+            z_new = z + lam * dz
+            try:
+                r_new = residual(z_new)
+            except (ParameterError, FloatingPointError):
+                lam /= 2
+                continue
+            if np.linalg.norm(r_new) < np.linalg.norm(r):
+                improved = True
+                break
+            lam /= 2
+        if not improved:
+            if J is not None and it > 1:
+                J = None  # the Broyden Jacobian went stale: difference afresh
+                continue
+            return z, r, it
+        s, y = z_new - z, r_new - r
+        J = J + np.outer(y - J @ s, s) / (s @ s)
+        z, r = z_new, r_new
+    return z, r, max_iter
+
+
+def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
+                 method: str = "periodic", initial: TrimResult | None = None,
+                 n_steps: int = 40, warmup: int = 1, tol: float = 1e-7,
+                 max_iter: int = 30) -> TrimResult:
+    """Trim with any aerodynamic model (module docstring); ``initial`` (default: the CasADi
+    quasi-steady periodic trim) gives the starting point and the kinematics shape."""
+    from insectdyn.flight.trim import trim
+
+    speed = check_speed(speed)
+    if method not in METHODS:
+        raise ParameterError(f"method: {method!r}; allowed: {', '.join(METHODS)}")
+    if not (isinstance(warmup, int) and 0 <= warmup <= 20):
+        raise ParameterError(f"warmup: {warmup!r} out of allowed range [0, 20] wingbeats")
+    aero_model = resolve_aero(aero, model)
+    initial = initial or trim(model, speed, aero="qs", n_steps=n_steps)
+    kin0 = initial.kinematics
+    p0 = np.array([initial.frequency_hz, math.radians(initial.phi_mean_deg),
+                   math.radians(initial.alpha_mean_deg)])
+    U = reference_scales(model, kin0).U
+    res = _averaged_residual(model, kin0, aero_model, speed, n_steps, warmup)
+    z, r, it = newton_broyden(res, p0, np.array([1e-4 * p0[0], 1e-5, 1e-5]), tol, max_iter,
+                              max_step=np.array([0.1 * p0[0], 0.1, 0.1]))
+    p, x0 = z, BodyState.longitudinal(speed, 0.0, 0.0, kin0.body_angle)
+    if method == "periodic":  # from the averaged trim, with the initial trim's body state
+        res = _periodic_residual(model, kin0, aero_model, speed, U, n_steps, warmup)
+        z0 = np.concatenate([p, _planar(initial.x0.q_base, initial.x0.v_base)])
+        steps = np.array([1e-4 * p0[0], 1e-5, 1e-5, 1e-5 * U, 1e-5 * U, 1e-4 * p0[0], 1e-5])
+        limits = np.array([0.1 * p0[0], 0.1, 0.1, 0.2 * U, 0.2 * U, 2.0 * p0[0], 0.1])
+        z, r, it_p = newton_broyden(res, z0, steps, tol, max_iter, max_step=limits)
+        it += it_p
+        p = z[:3]
+        last, _ = _last_wingbeat(model, _kin(kin0, p), aero_model, _state(z[3:]), n_steps,
+                                 warmup)
+        x0 = BodyState(last.q[0, :7] - np.r_[last.q[0, :3], np.zeros(4)], last.v[0, :6])
+    residual = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else float("inf")
+    kin = _kin(kin0, p)
+    return TrimResult(speed=speed, aero=aero_model.name, method=method,
+                      frequency_hz=float(p[0]), phi_mean_deg=math.degrees(p[1]),
+                      alpha_mean_deg=math.degrees(p[2]), x0=x0, residual=residual,
+                      converged=residual <= tol, iterations=it, kinematics=kin,
+                      residual_vector=r.tolist(), n_steps=n_steps)
+
+
+def floquet_numeric(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel,
+                    averaged: StabilityResult | None = None, warmup: int = 1,
+                    rel_step: float = 1e-5) -> FloquetResult:
+    """Monodromy matrix by central differences of the one-wingbeat map in a developed wake."""
+    tr = trim_result
+    aero_model = resolve_aero(aero, model)
+    kin = tr.kinematics
+    scales = reference_scales(model, kin)
+    U, T = scales.U, scales.T
+    warm = simulate(model, kin, aero_model, t_end=max(warmup, 1) * kin.period, x0=tr.x0,
+                    steps_per_cycle=tr.n_steps)
+    developed = copy.deepcopy(aero_model)
+    t0 = float(warm.t[-1])
+    z_ref = _fm_state(_planar(warm.q[-1, :7], warm.v[-1, :6]), U, T)
+
+    def one_wingbeat(zfm: np.ndarray) -> np.ndarray:
+        a = copy.deepcopy(developed)
+        last = simulate(model, kin, a, t_end=kin.period, x0=_state(_planar_from_fm(zfm, U, T)),
+                        steps_per_cycle=tr.n_steps, t0=t0, continue_aero=True)
+        return _fm_state(_planar(last.q[-1, :7], last.v[-1, :6]), U, T)
+
+    h = rel_step * np.maximum(1.0, np.abs(z_ref))
+    cols = [(one_wingbeat(z_ref + e) - one_wingbeat(z_ref - e)) / (2 * hh)
+            for e, hh in zip(np.diag(h), h, strict=True)]
+    Phi = np.column_stack(cols)
+    modes = floquet_from_monodromy(Phi, 1.0)
+    avg = averaged.eigenvalues if averaged is not None else None
+    comp = compare_with_averaged(modes.exponents, avg, period=1.0) if avg is not None else None
+    return FloquetResult(tr.speed, aero_model.name, Phi, modes, avg, comp)
+
+
+def _fm_state(s: np.ndarray, U: float, T: float) -> np.ndarray:
+    """(δu⁺, δw⁺, δq⁺, Θ) with ground-aligned velocities from planar (v_x, v_z, ω_y, ψ)."""
+    vx, vz, wy, psi = s
+    c, sn = math.cos(psi), math.sin(psi)
+    return np.array([(c * vx + sn * vz) / U, -(-sn * vx + c * vz) / U, -wy * T, -psi])
+
+
+def _planar_from_fm(z: np.ndarray, U: float, T: float) -> np.ndarray:
+    psi = -z[3]
+    vgx, vgz = z[0] * U, -z[1] * U
+    c, sn = math.cos(psi), math.sin(psi)
+    return np.array([c * vgx - sn * vgz, sn * vgx + c * vgz, -z[2] / T, psi])
