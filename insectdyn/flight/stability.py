@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from insectdyn.aero.base import AeroModel, resolve_aero
+from insectdyn.aero.quasi_steady import QuasiSteady
 from insectdyn.dynamics.multibody import full_state
 from insectdyn.errors import ParameterError
 from insectdyn.flight.floquet_math import compare_with_averaged, floquet_from_monodromy
@@ -154,13 +155,16 @@ def _derivatives_fd(model: InsectModel, tr: TrimResult, aero, step: float) -> np
 
 
 def stability(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel = "qs",
-              method: str = "ad", step: float = 1e-4) -> StabilityResult:
+              method: str | None = None, step: float = 1e-4) -> StabilityResult:
     """Cycle-averaged stability at a trim (the paper's §2.3.3, eqs. 15–19).
 
-    ``method="ad"``: derivatives by CasADi AD (quasi-steady model); ``"fd"``: central differences
-    with relative step ``step`` (of U for δu, δw and of 2πf for δq; 1e-4 balances truncation,
-    O(h²) ≈ 1e-8, against round-off of the wingbeat mean, ≈ 1e-12/h).
+    ``method="ad"``: derivatives by CasADi AD (quasi-steady model, its default); ``"fd"``: central
+    differences with relative step ``step`` (of U for δu, δw and of 2πf for δq; 1e-4 balances
+    truncation, O(h²) ≈ 1e-8, against round-off of the wingbeat mean, ≈ 1e-12/h), the default
+    for models without a CasADi form (a UVLM wake is developed over 3 wingbeats per evaluation).
     """
+    if method is None:
+        method = "ad" if isinstance(resolve_aero(aero, model), QuasiSteady) else "fd"
     if method not in ("ad", "fd"):
         raise ParameterError(f"method: {method!r}; allowed: ad, fd")
     if not (0 < step < 0.1):
@@ -196,8 +200,15 @@ class FloquetResult:
 
 def floquet(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel = "qs",
             averaged: StabilityResult | None = None) -> FloquetResult:
-    """Monodromy matrix of the trimmed orbit from the integrator's sensitivities (CasADi AD)."""
-    qs = symbolic_aero(aero, model)
+    """Monodromy matrix of the trimmed orbit from the integrator's sensitivities (CasADi AD);
+    for a model without a CasADi form, by differences of the simulated wingbeat
+    (:func:`insectdyn.flight.trim_numeric.floquet_numeric`)."""
+    resolved = resolve_aero(aero, model)
+    if not isinstance(resolved, QuasiSteady):
+        from insectdyn.flight.trim_numeric import floquet_numeric
+
+        return floquet_numeric(model, trim_result, resolved, averaged=averaged)
+    qs = resolved
     tr = trim_result
     wm = build_wingbeat_map(model, tr.kinematics, qs, n_steps=tr.n_steps)
     scales = reference_scales(model, tr.kinematics)

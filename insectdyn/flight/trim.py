@@ -101,8 +101,8 @@ def symbolic_aero(aero: str | AeroModel | None, model: InsectModel) -> QuasiStea
     resolved = resolve_aero(aero, model)
     if not isinstance(resolved, QuasiSteady):
         name = getattr(resolved, "name", aero)
-        raise ParameterError(f"aero: {name!r} has no CasADi form; the CasADi trim takes 'qs' "
-                             "(trim other models with insectdyn.flight.trim_shooting)")
+        raise ParameterError(f"aero: {name!r} has no CasADi form; this needs 'qs' (for other "
+                             "models use method='fd' / insectdyn.flight.trim_numeric)")
     return resolved
 
 
@@ -153,19 +153,31 @@ def _periodic(wm: WingbeatMap, model: InsectModel, kin: WingKinematics, speed: f
 
 def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
          method: str = "periodic", kinematics: WingKinematics | None = None,
-         n_steps: int = 80, tol: float = 1e-10, max_iter: int = 30) -> TrimResult:
+         n_steps: int | None = None, tol: float = 1e-10, max_iter: int = 30) -> TrimResult:
     """Trim the insect at ``speed`` m/s (see the module docstring for the two methods).
 
     ``kinematics`` (default: the preset at ``speed``) fixes everything but f, φ̄, ᾱ, which are
     also the starting guess. A trim that does not converge returns ``converged=False`` with its
-    residual (the maximum scaled equation error).
+    residual (the maximum scaled equation error). ``n_steps`` time steps per wingbeat (default
+    80 for the quasi-steady model, 40 for the UVLM, whose results change < 1 % from 20 to 160
+    steps, docs/validation/uvlm.md). A model without a CasADi form (``"uvlm"``) is
+    trimmed by :func:`insectdyn.flight.trim_numeric.trim_numeric` from this quasi-steady trim.
     """
     speed = check_speed(speed)
     if method not in METHODS:
         raise ParameterError(f"method: {method!r}; allowed: {', '.join(METHODS)}")
+    resolved = resolve_aero(aero, model)
+    if n_steps is None:
+        n_steps = 80 if isinstance(resolved, QuasiSteady) else 40
     if not (isinstance(n_steps, int) and 8 <= n_steps <= 2000):
         raise ParameterError(f"n_steps: {n_steps!r} out of allowed range [8, 2000]")
-    qs = symbolic_aero(aero, model)
+    if not isinstance(resolved, QuasiSteady):
+        from insectdyn.flight.trim_numeric import trim_numeric
+
+        start = trim(model, speed, "qs", "periodic", kinematics, n_steps)
+        return trim_numeric(model, speed, resolved, method=method, initial=start,
+                            n_steps=n_steps)
+    qs = resolved
     kin = kinematics or kinematics_preset(speed, model.geometry.planform.r2)
     wm = build_wingbeat_map(model, kin, qs, n_steps=n_steps)
     p, r, it = _averaged(wm, model, kin, speed, tol, max_iter)

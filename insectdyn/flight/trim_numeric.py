@@ -115,7 +115,8 @@ def _averaged_residual(model, kin0, aero, speed, n_steps, warmup):
 
 def newton_broyden(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
                    steps: np.ndarray, tol: float, max_iter: int,
-                   max_step: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, int]:
+                   max_step: np.ndarray | None = None, broyden: bool = True,
+                   ) -> tuple[np.ndarray, np.ndarray, int]:
     """Newton with a forward-difference Jacobian (step ``steps``), Broyden updates, a step
     limited componentwise to ``max_step`` (a trust region: far from the root the linear model is
     not to be believed) and backtracking; returns the best iterate, its residual and the
@@ -149,7 +150,7 @@ def newton_broyden(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
                 continue
             return z, r, it
         s, y = z_new - z, r_new - r
-        J = J + np.outer(y - J @ s, s) / (s @ s)
+        J = J + np.outer(y - J @ s, s) / (s @ s) if broyden else None
         z, r = z_new, r_new
     return z, r, max_iter
 
@@ -182,7 +183,8 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
         z0 = np.concatenate([p, _planar(initial.x0.q_base, initial.x0.v_base)])
         steps = np.array([1e-4 * p0[0], 1e-5, 1e-5, 1e-5 * U, 1e-5 * U, 1e-4 * p0[0], 1e-5])
         limits = np.array([0.1 * p0[0], 0.1, 0.1, 0.2 * U, 0.2 * U, 2.0 * p0[0], 0.1])
-        z, r, it_p = newton_broyden(res, z0, steps, tol, max_iter, max_step=limits)
+        z, r, it_p = newton_broyden(res, z0, steps, tol, max_iter, max_step=limits,
+                                    broyden=False)
         it += it_p
         p = z[:3]
         last, _ = _last_wingbeat(model, _kin(kin0, p), aero_model, _state(z[3:]), n_steps,

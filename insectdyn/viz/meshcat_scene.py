@@ -151,11 +151,15 @@ class SceneSummary:
 
 
 def diverging_limit(values: Sequence[np.ndarray]) -> float | None:
-    """Largest magnitude over a sequence of arrays (the half-range of a diverging map)."""
-    mags = [float(np.max(np.abs(v))) for v in values if np.size(v) > 0]
+    """Half-range of a diverging map: the 95th percentile of the magnitudes over all arrays.
+
+    A percentile rather than the maximum, because a few leading-edge panels at a stroke reversal
+    (or a young wake filament) can exceed the typical values a hundredfold and would wash the
+    rest of the scene out to the map's white centre; the few beyond it saturate."""
+    mags = [np.abs(np.ravel(v)) for v in values if np.size(v) > 0]
     if not mags:
         return None
-    peak = max(mags)
+    peak = float(np.percentile(np.concatenate(mags), 95))
     return peak if peak > 0.0 else 1.0
 
 

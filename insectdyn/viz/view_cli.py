@@ -109,23 +109,33 @@ def _frames(text: str) -> int:
 def simulated_wingbeat(model: Any, speed: float, aero: str) -> Any:
     """Trim at ``speed`` and simulate one wingbeat from the trimmed state with ``aero``.
 
-    The trim is the CasADi periodic one, which takes the quasi-steady model; the wingbeat is then
-    flown with the chosen model. The result's ``wrenches`` give the force arrows, and its
-    ``aero_frames`` (when the model records them) the pressure and wake layers.
+    ``qs``: the CasADi periodic trim, one wingbeat; the result's ``wrenches`` give the force
+    arrows. ``uvlm``: the UVLM averaged trim, one wingbeat to develop the wake, then the shown
+    wingbeat with the wake carried over, its ``aero_frames`` giving the pressure and wake layers.
     """
     from insectdyn.errors import ConvergenceError
     from insectdyn.flight.simulate import simulate
     from insectdyn.flight.trim import trim
 
-    trimmed = trim(model, speed, aero="qs")
+    if aero == "uvlm":
+        from insectdyn.aero.uvlm_model import UVLMAero
+
+        trimmed = trim(model, speed, aero="uvlm", method="averaged")
+    else:
+        trimmed = trim(model, speed, aero="qs")
     if not trimmed.converged:
         raise ConvergenceError(
             f"trim at {speed:g} m/s did not converge (residual {trimmed.residual:.3g})"
         )
-    try:
+    if aero != "uvlm":
         return simulate(model, trimmed.kinematics, aero=aero, x0=trimmed.x0)
-    except ImportError as exc:
-        raise ParameterError(f"aero: '{aero}' is not available in this build ({exc})") from exc
+    uv = UVLMAero().bind(model)
+    kin, n = trimmed.kinematics, trimmed.n_steps
+    warm = simulate(model, kin, aero=uv, x0=trimmed.x0, steps_per_cycle=n)
+    uv.record_frames = True
+    uv.frames = [uv.frame()]  # the wake at the start of the shown wingbeat
+    return simulate(model, kin, aero=uv, x0=warm.body_state(-1), t0=float(warm.t[-1]),
+                    steps_per_cycle=n, continue_aero=True)
 
 
 def _load_model(urdf: str | None, rec: Any) -> Any:

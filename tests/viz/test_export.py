@@ -330,7 +330,11 @@ def test_body_pressure_layer_is_ready(tmp_path, uvlm_recording, fixture_model):
               for f, q in zip(uvlm_recording.aero_frames, uvlm_recording.q, strict=True)]
     rec = FlightRecording(uvlm_recording.t, uvlm_recording.q, frames)
     summary = export_html(rec, tmp_path / "b.html", fixture_model)
-    assert summary.pressure_limit == pytest.approx(90.0)  # the body's peak exceeds the wings'
+    # one range for wings and body: the 95th percentile of all their |Δp| (diverging_limit)
+    everything = np.concatenate([np.abs(np.ravel(v)) for f in frames
+                                 for v in (*f["wing_pressure"], f["body_pressure"])])
+    assert summary.pressure_limit == pytest.approx(np.percentile(everything, 95))
+    assert summary.pressure_limit < 90.0  # the body's -90 Pa saturates the map
     objects = scene_objects(decode_page((tmp_path / "b.html").read_text()))
     mesh = objects["/meshcat/insectdyn/body_pressure/f0002/s0"]
     attrs = buffer_attributes(mesh)

@@ -1,0 +1,74 @@
+"""aero="uvlm" through the flight interface: half model, wake carried, numeric trim/Floquet."""
+
+import numpy as np
+import pytest
+
+import insectdyn
+from insectdyn.aero.uvlm_model import UVLMAero
+from insectdyn.errors import ParameterError
+from insectdyn.flight import floquet, simulate, stability, tethered_average, trim
+from insectdyn.flight.trim_numeric import floquet_numeric, trim_numeric
+
+
+@pytest.fixture(scope="module")
+def qs_trim(hawkmoth):
+    return trim(hawkmoth, 2.0, n_steps=40)
+
+
+def test_half_model_equals_pair_through_interface(hawkmoth, qs_trim):
+    kin = qs_trim.kinematics
+    args = (np.array([2.0, 0.0]), 0.0, -kin.body_angle, 40, 2)
+    half = tethered_average(hawkmoth, kin, UVLMAero(half_model=True).bind(hawkmoth), *args)
+    pair = tethered_average(hawkmoth, kin, UVLMAero(half_model=False).bind(hawkmoth), *args)
+    assert np.abs(half - pair).max() <= 1e-9 * np.abs(pair).max()
+
+
+def test_free_flight_records_wake_and_symmetric_loads(hawkmoth, qs_trim):
+    aero = UVLMAero(record_frames=True)
+    traj = simulate(hawkmoth, qs_trim.kinematics, aero=aero, x0=qs_trim.x0, steps_per_cycle=40)
+    assert len(traj.aero_frames) == len(traj.t)
+    last = traj.aero_frames[-1]
+    assert last["wake_segments"].shape[0] > 0 and np.isfinite(last["wake_gamma"]).all()
+    jl = hawkmoth.wing_joint_id[("left", "rotation")]
+    jr = hawkmoth.wing_joint_id[("right", "rotation")]
+    # mirror symmetry in the joint frames: F_y and the x, z moments flip sign
+    sign = np.array([1, -1, 1, -1, 1, -1])
+    assert np.allclose(traj.wrenches[:, jr], sign * traj.wrenches[:, jl], rtol=1e-12,
+                       atol=1e-15)
+    # the wake is carried: continuing the run sheds onto the existing wake
+    n0 = aero.solver.wake_size()
+    simulate(hawkmoth, qs_trim.kinematics, aero=aero, x0=traj.body_state(-1), t0=traj.t[-1],
+             steps_per_cycle=40, continue_aero=True)
+    assert aero.solver.wake_size() > n0
+
+
+def test_half_model_refuses_lateral_motion(hawkmoth, qs_trim):
+    x0 = insectdyn.BodyState(qs_trim.x0.q_base, qs_trim.x0.v_base + [0, 0.1, 0, 0, 0, 0])
+    with pytest.raises(ParameterError, match="symmetry plane"):
+        simulate(hawkmoth, qs_trim.kinematics, aero="uvlm", x0=x0, steps_per_cycle=40)
+
+
+def test_numeric_trim_reproduces_casadi_trim(hawkmoth, qs_trim):
+    """Independent solver: the simulated-wingbeat Newton on the QS model lands on the CasADi
+    root (same equations, different integrator and derivatives)."""
+    tn = trim_numeric(hawkmoth, 2.0, "qs", initial=qs_trim, warmup=0, tol=1e-9)
+    assert tn.converged
+    assert tn.frequency_hz == pytest.approx(qs_trim.frequency_hz, rel=1e-6)
+    assert tn.phi_mean_deg == pytest.approx(qs_trim.phi_mean_deg, abs=1e-4)
+    assert tn.alpha_mean_deg == pytest.approx(qs_trim.alpha_mean_deg, abs=1e-4)
+
+
+def test_numeric_floquet_reproduces_casadi_floquet(hawkmoth, qs_trim):
+    """Central differences of the simulated wingbeat (Pinocchio, RKMK4) against CasADi AD
+    through the RK4 map: the monodromy matrices agree to the integrators' O(dt⁴)."""
+    ad = floquet(hawkmoth, qs_trim)
+    fd = floquet_numeric(hawkmoth, qs_trim, "qs", warmup=0)
+    assert np.abs(ad.monodromy - fd.monodromy).max() <= 1e-5 * np.abs(ad.monodromy).max()
+
+
+def test_uvlm_averaged_trim_and_stability(hawkmoth, qs_trim):
+    tr = trim_numeric(hawkmoth, 2.0, UVLMAero(), method="averaged", initial=qs_trim)
+    assert tr.converged and tr.residual <= 1e-7
+    st = stability(hawkmoth, tr, aero=UVLMAero())
+    assert st.method == "fd" and np.isfinite(st.a_plus).all()
+    assert len(st.modes) >= 3
