@@ -6,25 +6,36 @@ import argparse
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from insectdyn.errors import ParameterError
     from insectdyn.model import load_model
-    from insectdyn.study.reproduce import check_speeds, run_study
+    from insectdyn.study.reproduce import AERO_MODELS, check_speeds, run_study
 
     speeds = check_speeds(args.speeds)
+    for aero in args.aero:
+        if aero not in AERO_MODELS:
+            raise ParameterError(f"aero: {aero!r}; allowed: {', '.join(AERO_MODELS)}")
     model = load_model(args.urdf, args.params)
-    summary = run_study(model, args.out, aero=args.aero, speeds=speeds, n_steps=args.steps,
-                        progress=not args.quiet)
-    print(f"results in {args.out}/: table1.md, table1.csv, table2.md, fig3_eigenvalues.png, "
-          f"table1_trim.png, results.json ({len(summary['rows'])} speeds)")
+    for aero in args.aero:
+        out = Path(args.out) / aero
+        summary = run_study(model, out, aero=aero, speeds=speeds, n_steps=args.steps,
+                            progress=not args.quiet)
+        print(f"{aero}: results in {out}/: table1.md, table1.csv, table2.md, "
+              f"fig3_eigenvalues.png, table1_trim.png, results.json "
+              f"({len(summary['rows'])} speeds)")
     return 0
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("reproduce", help="the paper's study: trim and stability at 0-4 m/s")
     p.add_argument("--out", default="results", help="output folder (resumes finished tasks)")
-    p.add_argument("--aero", default="qs", help="wing aerodynamic model (qs)")
+    p.add_argument("--aero", nargs="+", default=["qs", "uvlm"],
+                   help="wing models, one report folder each (default: qs uvlm)")
     p.add_argument("--speeds", type=float, nargs="+", default=[0.0, 1.0, 2.0, 3.0, 4.0],
                    help="flight speeds, m/s")
-    p.add_argument("--steps", type=int, default=80, help="RK4 steps per wingbeat")
+    p.add_argument("--steps", type=int, default=None,
+                   help="time steps per wingbeat (default 80 qs, 40 uvlm)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--urdf", default=None, help="insect URDF (default: hawkmoth)")
     p.add_argument("--params", default=None, help="parameter file (default: hawkmoth)")

@@ -7,7 +7,14 @@ rebuilt from the task files.
 
 The paper compares wings alone with wings plus a body panel method. The body panel method is not
 part of insectdyn yet, so the "with body" column holds the paper's numbers only; our rows are the
-wings-only model named by ``aero``.
+wings-only model named by ``aero``:
+
+- ``"qs"``: quasi-steady wings, periodic-orbit trim (CasADi), cycle-averaged stability by AD and
+  Floquet analysis of the trimmed orbit;
+- ``"uvlm"``: the paper's extended UVLM (leading-edge suction analogy, free wake carried over
+  wingbeats), averaged trim (the numeric periodic-orbit trim does not converge yet, see
+  docs/validation.md) and cycle-averaged stability by central differences; no Floquet analysis
+  (it needs the periodic orbit).
 """
 
 from __future__ import annotations
@@ -36,28 +43,33 @@ def _task_path(out: Path, aero: str, speed: float) -> Path:
     return out / "tasks" / f"{aero}_{speed:.2f}.json"
 
 
-def run_task(model: InsectModel, speed: float, aero: str, n_steps: int) -> dict[str, Any]:
-    """Trim, cycle-averaged stability and Floquet analysis at one speed."""
-    tr = trim(model, speed, aero=aero, n_steps=n_steps)
+AERO_MODELS = ("qs", "uvlm")
+
+
+def run_task(model: InsectModel, speed: float, aero: str, n_steps: int | None,
+             ) -> dict[str, Any]:
+    """Trim, cycle-averaged stability and (quasi-steady) Floquet analysis at one speed."""
+    method = "periodic" if aero == "qs" else "averaged"
+    tr = trim(model, speed, aero=aero, method=method, n_steps=n_steps)
     out: dict[str, Any] = {"speed": speed, "aero": aero, "trim": tr.to_dict()}
     if not tr.converged:
         out["error"] = f"trim did not converge (residual {tr.residual:.3g})"
         return out
     st = stability(model, tr, aero=aero)
-    fl = floquet(model, tr, aero=aero, averaged=st)
     out["stability"] = st.to_dict()
-    out["floquet"] = fl.to_dict()
+    if aero == "qs":
+        out["floquet"] = floquet(model, tr, aero=aero, averaged=st).to_dict()
     return out
 
 
 def run_study(model: InsectModel, out: str | Path, aero: str = "qs",
-              speeds: Sequence[float] = SPEEDS, n_steps: int = 80,
+              speeds: Sequence[float] = SPEEDS, n_steps: int | None = None,
               progress: bool = True) -> dict[str, Any]:
-    """Run (or resume) the study and write the report into ``out``; returns the summary."""
+    """Run (or resume) the study with one wing model and write its report into ``out``."""
     out = Path(out)
+    if aero not in AERO_MODELS:
+        raise ParameterError(f"aero: {aero!r}; allowed: {', '.join(AERO_MODELS)}")
     (out / "tasks").mkdir(parents=True, exist_ok=True)
-    if aero not in ("qs",):
-        raise ParameterError(f"aero: {aero!r}; the study's trim takes 'qs' (allowed: qs)")
     results = []
     bar = tqdm(speeds, desc=f"study ({aero})", unit="speed", disable=not progress)
     for speed in bar:
@@ -71,7 +83,7 @@ def run_study(model: InsectModel, out: str | Path, aero: str = "qs",
         tmp.write_text(json.dumps(result, indent=1))
         tmp.replace(path)  # atomic: a killed run never leaves a half-written task
         results.append(result)
-    return write_report(results, out)
+    return write_report(results, out, aero)
 
 
 def _complexes(pairs) -> list[complex]:
@@ -83,8 +95,9 @@ def _all_eigenvalues(result: dict[str, Any]) -> list[complex]:
     return list(np.linalg.eigvals(A))
 
 
-def write_report(results: list[dict[str, Any]], out: Path) -> dict[str, Any]:
+def write_report(results: list[dict[str, Any]], out: Path, aero: str = "qs") -> dict[str, Any]:
     """Table 1 and Table 2 analogues (Markdown, CSV), Fig. 3 analogue (PNG), summary JSON."""
+    wing = "quasi-steady" if aero == "qs" else "UVLM"
     rows = []
     for r in results:
         t = r["trim"]
@@ -103,23 +116,25 @@ def write_report(results: list[dict[str, Any]], out: Path) -> dict[str, Any]:
             "modes": "; ".join(f"{m['name']} ({'stable' if m['stable'] else 'unstable'})"
                                for m in modes) or r.get("error", ""),
         })
-    _write_table1(rows, out)
+    _write_table1(rows, out, wing)
     cases = []
     for r in results:
         if "stability" not in r:
             continue
-        case = {"u_e": r["speed"], "without_body": _all_eigenvalues(r),
-                "third": _complexes(r["floquet"]["floquet"]["exponents_per_period"])}
+        case = {"u_e": r["speed"], "without_body": _all_eigenvalues(r)}
+        if "floquet" in r:
+            case["third"] = _complexes(r["floquet"]["floquet"]["exponents_per_period"])
         cases.append(case)
     figures = {}
     if cases:
         figures["eigenvalue_map"] = str(eigenvalue_map(
             cases, out / "fig3_eigenvalues.png", third_label="Floquet exponents per wingbeat",
-            title="A⁺ eigenvalues (quasi-steady wings) and Floquet exponents"))
+            title=f"A⁺ eigenvalues ({wing} wings)"
+                  + (" and Floquet exponents" if aero == "qs" else "")))
     figures["trim"] = str(trim_table_plot(
         [{k: row[k] for k in ("u_e", "f_hz", "phi_mean_deg", "alpha_mean_deg", "body")}
          for row in rows if row["converged"]], out / "table1_trim.png"))
-    table2 = _write_table2(results, out)
+    table2 = _write_table2(results, out, wing)
     summary = {"rows": rows, "table2": table2, "figures": figures, "tasks": results}
     (out / "results.json").write_text(json.dumps(summary, indent=1, default=str))
     return summary
@@ -129,13 +144,13 @@ def _fmt(x: Any, nd: int = 2) -> str:
     return "–" if x is None else f"{x:.{nd}f}"
 
 
-def _write_table1(rows: list[dict[str, Any]], out: Path) -> None:
+def _write_table1(rows: list[dict[str, Any]], out: Path, wing: str) -> None:
     with (out / "table1.csv").open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
     lines = ["# Table 1 — trimmed flight parameters", "",
-             "Ours: hawkmoth, quasi-steady wings, periodic-orbit trim (no body aerodynamics). "
+             f"Ours: hawkmoth, {wing} wings (no body aerodynamics). "
              "Paper: ICAS 2016 Table 1, without (with) body aerodynamics.", "",
              "| u_e m/s | f Hz ours | f Hz paper | φ̄ deg ours | φ̄ deg paper | ᾱ deg ours | "
              "ᾱ deg paper | residual | modes (ours) |",
@@ -150,7 +165,7 @@ def _write_table1(rows: list[dict[str, Any]], out: Path) -> None:
     (out / "table1.md").write_text("\n".join(lines) + "\n")
 
 
-def _write_table2(results: list[dict[str, Any]], out: Path) -> dict[str, Any]:
+def _write_table2(results: list[dict[str, Any]], out: Path, wing: str) -> dict[str, Any]:
     """Eigenvectors at 4 m/s (δΘ = 1), ours beside the paper's."""
     r4 = next((r for r in results if r["speed"] == 4.0 and "stability" in r), None)
     if r4 is None:
@@ -158,7 +173,7 @@ def _write_table2(results: list[dict[str, Any]], out: Path) -> dict[str, Any]:
     ours = [(m["name"], m["eigenvalue"], m["eigenvector"]) for m in r4["stability"]["modes"]]
     paper = paper_table2_eigenvalues(with_body=False)
     lines = ["# Table 2 — eigenvectors at 4.0 m/s (δΘ = 1)", "",
-             "Ours (quasi-steady wings, no body) beside the paper's Table 2 without body "
+             f"Ours ({wing} wings, no body) beside the paper's Table 2 without body "
              "aerodynamics. The paper's columns are read by their δq⁺ = λ⁺ row "
              "(see insectdyn.flight.modes.PAPER_TABLE2).", "",
              "| mode (ours) | λ⁺ | δu⁺ | δw⁺ | δq⁺ | δΘ |", "|---|---|---|---|---|---|"]
@@ -187,4 +202,4 @@ def check_speeds(speeds: Sequence[float]) -> list[float]:
     return out
 
 
-__all__ = ["SPEEDS", "check_speeds", "run_study", "run_task", "write_report"]
+__all__ = ["AERO_MODELS", "SPEEDS", "check_speeds", "run_study", "run_task", "write_report"]

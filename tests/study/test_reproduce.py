@@ -8,8 +8,10 @@ from insectdyn.cli import main
 
 
 def test_reproduce_writes_results_and_resumes(tmp_path, capsys):
-    out = tmp_path / "res"
-    assert main(["reproduce", "--out", str(out), "--speeds", "0", "4", "--quiet"]) == 0
+    root = tmp_path / "res"
+    out = root / "qs"
+    assert main(["reproduce", "--out", str(root), "--aero", "qs", "--speeds", "0", "4",
+                 "--quiet"]) == 0
     for name in ("table1.md", "table1.csv", "table2.md", "fig3_eigenvalues.png",
                  "table1_trim.png", "results.json"):
         assert (out / name).is_file(), name
@@ -20,7 +22,8 @@ def test_reproduce_writes_results_and_resumes(tmp_path, capsys):
     marker = json.loads(task.read_text())
     marker["trim"]["frequency_hz"] = 99.0
     task.write_text(json.dumps(marker))
-    assert main(["reproduce", "--out", str(out), "--speeds", "0", "--quiet"]) == 0
+    assert main(["reproduce", "--out", str(root), "--aero", "qs", "--speeds", "0",
+                 "--quiet"]) == 0
     assert json.loads((out / "results.json").read_text())["rows"][0]["f_hz"] == 99.0
 
 
@@ -28,6 +31,7 @@ def test_reproduce_writes_results_and_resumes(tmp_path, capsys):
     (["trim", "--speed", "-1"], "speed"),
     (["trim", "--aero", "cfd"], "aero"),
     (["reproduce", "--speeds", "7"], "speeds"),
+    (["reproduce", "--aero", "cfd"], "aero"),
     (["info", "--params", "/nonexistent.toml"], "not found"),
 ])
 def test_cli_bad_input_one_line(argv, text, capsys):
@@ -40,3 +44,14 @@ def test_cli_trim_json(capsys):
     assert main(["trim", "--speed", "2", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["converged"] and d["residual"] < 1e-8
+
+
+@pytest.mark.slow
+def test_reproduce_uvlm_one_speed(tmp_path):
+    """The UVLM study at one speed: averaged trim converges, stability by differences."""
+    root = tmp_path / "res"
+    assert main(["reproduce", "--out", str(root), "--aero", "uvlm", "--speeds", "2",
+                 "--quiet"]) == 0
+    data = json.loads((root / "uvlm" / "results.json").read_text())
+    assert data["rows"][0]["converged"]
+    assert "stability" in data["tasks"][0]
