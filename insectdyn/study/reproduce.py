@@ -34,7 +34,13 @@ from insectdyn.flight.modes import PAPER_TABLE2, paper_table2_eigenvalues
 from insectdyn.flight.stability import floquet, stability
 from insectdyn.flight.trim import trim
 from insectdyn.model.urdf import InsectModel
-from insectdyn.viz.figures import PAPER_TABLE1, eigenvalue_map, trim_table_plot
+from insectdyn.viz.figures import (
+    PAPER_TABLE1,
+    eigenvalue_map,
+    force_history,
+    trim_table_plot,
+    wake_pressure_snapshot,
+)
 
 SPEEDS = (0.0, 1.0, 2.0, 3.0, 4.0)
 
@@ -83,7 +89,65 @@ def run_study(model: InsectModel, out: str | Path, aero: str = "qs",
         tmp.write_text(json.dumps(result, indent=1))
         tmp.replace(path)  # atomic: a killed run never leaves a half-written task
         results.append(result)
-    return write_report(results, out, aero)
+    summary = write_report(results, out, aero)
+    summary["figures"].update(wingbeat_figures(model, results, out, aero))
+    (out / "results.json").write_text(json.dumps(summary, indent=1, default=str))
+    return summary
+
+
+def wingbeat_figures(model: InsectModel, results: list[dict[str, Any]], out: Path,
+                     aero: str) -> dict[str, str]:
+    """Aerodynamic force over the trimmed wingbeat at the fastest trimmed speed and, for the
+    UVLM, the paper's Fig. 2: wing Δp and wake at mid-downstroke of the second wingbeat."""
+    from insectdyn.flight.simulate import simulate
+    from insectdyn.flight.trim import TrimResult
+
+    done = [r for r in results if r["trim"]["converged"]]
+    if not done:
+        return {}
+    tr = TrimResult.from_dict(done[-1]["trim"])
+    kin, n = tr.kinematics, tr.n_steps
+    figures = {}
+    if aero == "uvlm":
+        from insectdyn.aero.uvlm_model import UVLMAero
+
+        uv = UVLMAero(record_frames=True).bind(model)
+        traj = simulate(model, kin, uv, t_end=2 * kin.period, x0=tr.x0, steps_per_cycle=n)
+        frame = traj.aero_frames[n + n // 4]  # mid-downstroke of the second wingbeat
+        panels = np.concatenate(frame["wing_panels"])
+        figures["fig2"] = str(wake_pressure_snapshot(
+            panels, np.concatenate(frame["wing_pressure"]), frame["wake_segments"],
+            frame["wake_gamma"], out / "fig2_wake_pressure.png",
+            title=f"UVLM wings at {tr.speed:g} m/s, mid-downstroke (no body aerodynamics)"))
+        traj = _last(traj, n)
+    else:
+        traj = simulate(model, kin, aero, t_end=kin.period, x0=tr.x0, steps_per_cycle=n)
+    f_g = _aero_force_ground(model, traj)
+    figures["forces"] = str(force_history(
+        (traj.t - traj.t[0]) * kin.frequency_hz, f_g * 1e3, out / "wingbeat_forces.png",
+        labels=["F_x (forward) [mN]", "F_z (up) [mN]"], time_label="t/T [-]",
+        title=f"Aerodynamic force over the trimmed wingbeat at {tr.speed:g} m/s ({aero})"))
+    return figures
+
+
+def _last(traj, n: int):
+    from dataclasses import replace
+
+    return replace(traj, t=traj.t[-n - 1:], q=traj.q[-n - 1:], v=traj.v[-n - 1:],
+                   wrenches=traj.wrenches[-n - 1:])
+
+
+def _aero_force_ground(model: InsectModel, traj) -> np.ndarray:
+    """Total aerodynamic force (N) in the ground frame, x and z, over a trajectory."""
+    import pinocchio as pin
+
+    m = model.pin_model
+    d = m.createData()
+    out = []
+    for q, w in zip(traj.q, traj.wrenches, strict=True):
+        pin.forwardKinematics(m, d, q)
+        out.append(sum(d.oMi[j].rotation @ w[j, :3] for j in range(1, m.njoints)))
+    return np.array(out)[:, [0, 2]]
 
 
 def _complexes(pairs) -> list[complex]:

@@ -13,7 +13,7 @@ def test_reproduce_writes_results_and_resumes(tmp_path, capsys):
     assert main(["reproduce", "--out", str(root), "--aero", "qs", "--speeds", "0", "4",
                  "--quiet"]) == 0
     for name in ("table1.md", "table1.csv", "table2.md", "fig3_eigenvalues.png",
-                 "table1_trim.png", "results.json"):
+                 "table1_trim.png", "wingbeat_forces.png", "results.json"):
         assert (out / name).is_file(), name
     data = json.loads((out / "results.json").read_text())
     assert [r["u_e"] for r in data["rows"]] == [0.0, 4.0]
@@ -55,3 +55,4 @@ def test_reproduce_uvlm_one_speed(tmp_path):
     data = json.loads((root / "uvlm" / "results.json").read_text())
     assert data["rows"][0]["converged"]
     assert "stability" in data["tasks"][0]
+    assert (root / "uvlm" / "fig2_wake_pressure.png").is_file()
