@@ -275,9 +275,10 @@ def ptera_core_fraction(lattice) -> float:
 def uvlm_options(core: str, wake_max_age: float | None, lattice):
     """UVLMOptions with Ptera's core constants (core='ptera') or insectdyn's defaults.
 
-    'ptera': initial radius r_c0 = 5.4e-4 m on wake AND bound rings (Ptera regularises its
-    bound rings with the same r_c0), growth rc^2 = r_c0^2 + 4 a_L (nu + a_1 |Gamma|) age with
-    a_L = 1.25643, a_1 = 1e-4.  What insectdyn cannot (yet) be told is reported by
+    'ptera': Scully core profile, initial wake core radius r_c0 = 5.4e-4 m, growth
+    rc^2 = r_c0^2 + 4 a_L (nu + a_1 |Gamma|) age with a_L = 1.25643, a_1 = 1e-4; bound rings
+    keep insectdyn's guard core (see the comment below).  What insectdyn cannot (yet) be told
+    is reported by
     :func:`core_model_gaps`.
     """
     from insectdyn.aero.uvlm import UVLMOptions
@@ -285,12 +286,18 @@ def uvlm_options(core: str, wake_max_age: float | None, lattice):
     kwargs: dict = {"rho": RHO, "nu": NU, "free_wake": True, "wake_max_age": wake_max_age}
     if core == "ptera":
         fraction = ptera_core_fraction(lattice)
+        # Bound rings keep insectdyn's guard core (not Ptera's r_c0): Ptera's 5.4e-4 m is
+        # 0.24 / 0.36 / 0.48 panel chords at 8x12 / 12x18 / 16x24 and inflates the first
+        # ring's circulation, from which insectdyn estimates the leading-edge suction (~G0^2):
+        # with it insectdyn's thrust does not converge (18.0 / 19.4 / 22.7 mN), without it it
+        # does (17.6 / 17.4 / 17.3 mN), as Ptera's (18.05 / 17.87); docs/validation/uvlm.md.
         kwargs.update(
             wake_core_fraction=fraction,
-            bound_core_fraction=fraction,
             lamb_oseen_a=PTERA_LAMB,
             squire_a1=PTERA_SQUIRE,
         )
+        if "core_profile" in UVLMOptions.__dataclass_fields__:
+            kwargs["core_profile"] = "scully"  # Ptera's h^2 / (h^2 + rc^2)
         # Ptera's trailing-edge ring ends 0.25 (V_inf - v_TE) dt behind the trailing edge
         # (unsteady_ring_vortex_lattice_method.py, _initialize_panel_vortices_at).
         if "shed_offset_fraction" in UVLMOptions.__dataclass_fields__:

@@ -10,7 +10,13 @@ Everything here is a pure function of contiguous float64 arrays; the solver in
 * :func:`ring_influence_matrix` -- normal-wash of unit vortex rings of a structured ring grid at
   collocation points (Katz & Plotkin 2001, sec. 12.3, the ``a_KL`` coefficients);
 * :func:`pack_sheet_segments` -- the net (merged) segments of a structured vortex-ring sheet
-  (wing lattice or wake) with their core radii, written into the structure-of-arrays block.
+  (wing lattice or wake) with their core radii, written into the structure-of-arrays block;
+* :func:`pack_sheet_vertices` / :func:`sheet_velocity` -- the same sheets evaluated per vertex
+  (the solver's hot path): point-to-vertex offsets and lengths once per vertex, one division
+  (Scully) or one division and one square root (Vatistas n = 2) per merged leg.
+
+``scully`` flags select the Scully core ``h^2 / (h^2 + rc^2)`` (Vatistas n = 1, Ptera
+Software's profile) instead of the default below.
 
 Core model.  A segment of circulation ``Gamma`` from ``A`` to ``B`` induces at ``P``
 (``r1 = P - A``, ``r2 = P - B``, ``r0 = B - A``, ``h = |r1 x r2| / |r0|`` the distance from the
@@ -45,14 +51,18 @@ __all__ = [
     "SOA_ROWS",
     "induced_velocity",
     "induced_velocity_soa",
+    "LEG_ROWS",
     "lu_factor",
     "lu_solve",
     "pack_segments",
     "pack_sheet_segments",
+    "pack_sheet_vertices",
     "ring_influence_matrix",
     "residual",
     "segment_velocity",
     "sheet_segment_count",
+    "sheet_velocity",
+    "sheet_vertex_count",
     "solve_dense",
 ]
 
@@ -64,6 +74,11 @@ _FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
 _TINY = 1e-300
 _POINT_BLOCK = 4
 _PARALLEL_WORK = 400_000
+# Sheet calls go parallel only from ~6 ms of work: on a shared machine every parallel region
+# can wait for a descheduled thread, and the solver's small per-step calls (collocation points,
+# ~1e6 interactions) ran slower in parallel than serially (8x12 pair, load 3 on 2 cores: 2.8 s
+# on two threads with them parallel, 2.2 s with only the wake convection parallel).
+_SHEET_PARALLEL_WORK = 4_000_000
 _INV_4PI = 1.0 / (4.0 * math.pi)
 
 
@@ -201,8 +216,9 @@ def induced_velocity(points, start, end, gamma, core_radius_sq, min_core_radius_
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH, inline="always")
-def _leg_r(r1x, r1y, r1z, s1, r2x, r2y, r2z, s2, g4pi, rc2):
-    """Cored segment velocity from the vertex offsets r1 = P - A, r2 = P - B (|r|^2 = s)."""
+def _leg_r(r1x, r1y, r1z, n1, r2x, r2y, r2z, n2, g4pi, rc2, scully):
+    """Cored segment velocity from the vertex offsets r1 = P - A, r2 = P - B (|r| = n);
+    ``scully``: Scully core h^2/(h^2 + rc^2) instead of Vatistas n = 2."""
     cx = r1y * r2z - r1z * r2y
     cy = r1z * r2x - r1x * r2z
     cz = r1x * r2y - r1y * r2x
@@ -213,15 +229,14 @@ def _leg_r(r1x, r1y, r1z, s1, r2x, r2y, r2z, s2, g4pi, rc2):
     d1 = r0x * r1x + r0y * r1y + r0z * r1z
     d2 = r0x * r2x + r0y * r2y + r0z * r2z
     core = rc2 * (r0x * r0x + r0y * r0y + r0z * r0z)
-    x = c2 * c2 + core * core
-    q1 = math.sqrt(s1 * x)
-    q2 = math.sqrt(s2 * x)
-    f = g4pi * (d1 * q2 - d2 * q1) / max(q1 * q2, _TINY)
+    x = c2 + core if scully else math.sqrt(c2 * c2 + core * core)
+    f = g4pi * (d1 * n2 - d2 * n1) / max(n1 * n2 * x, _TINY)
     return f * cx, f * cy, f * cz
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
-def _influence_rows(points, normals, ring_grid, sign, core_radius_sq, mirror_y, out, p0, p1):
+def _influence_rows(points, normals, ring_grid, sign, core_radius_sq, mirror_y, scully, out,
+                    p0, p1):
     """Rows p0..p1-1 of :func:`ring_influence_matrix`."""
     nr = ring_grid.shape[0]
     nq = ring_grid.shape[1]
@@ -242,7 +257,7 @@ def _influence_rows(points, normals, ring_grid, sign, core_radius_sq, mirror_y, 
                 rx[a, b] = ex
                 ry[a, b] = ey
                 rz[a, b] = ez
-                rs[a, b] = ex * ex + ey * ey + ez * ez
+                rs[a, b] = math.sqrt(ex * ex + ey * ey + ez * ez)
         nx = normals[p, 0]
         ny = normals[p, 1]
         nz = normals[p, 2]
@@ -250,22 +265,23 @@ def _influence_rows(points, normals, ring_grid, sign, core_radius_sq, mirror_y, 
             for j in range(ns):
                 # v0 = (i, j+1), v1 = (i, j), v2 = (i+1, j), v3 = (i+1, j+1)
                 ux, uy, uz = _leg_r(rx[i, j + 1], ry[i, j + 1], rz[i, j + 1], rs[i, j + 1],
-                                    rx[i, j], ry[i, j], rz[i, j], rs[i, j], g, core_radius_sq)
+                                    rx[i, j], ry[i, j], rz[i, j], rs[i, j], g,
+                                    core_radius_sq, scully)
                 vx, vy, vz = _leg_r(rx[i, j], ry[i, j], rz[i, j], rs[i, j],
                                     rx[i + 1, j], ry[i + 1, j], rz[i + 1, j], rs[i + 1, j],
-                                    g, core_radius_sq)
+                                    g, core_radius_sq, scully)
                 ux += vx
                 uy += vy
                 uz += vz
                 vx, vy, vz = _leg_r(rx[i + 1, j], ry[i + 1, j], rz[i + 1, j], rs[i + 1, j],
                                     rx[i + 1, j + 1], ry[i + 1, j + 1], rz[i + 1, j + 1],
-                                    rs[i + 1, j + 1], g, core_radius_sq)
+                                    rs[i + 1, j + 1], g, core_radius_sq, scully)
                 ux += vx
                 uy += vy
                 uz += vz
                 vx, vy, vz = _leg_r(rx[i + 1, j + 1], ry[i + 1, j + 1], rz[i + 1, j + 1],
                                     rs[i + 1, j + 1], rx[i, j + 1], ry[i, j + 1], rz[i, j + 1],
-                                    rs[i, j + 1], g, core_radius_sq)
+                                    rs[i, j + 1], g, core_radius_sq, scully)
                 ux += vx
                 uy += vy
                 uz += vz
@@ -273,29 +289,33 @@ def _influence_rows(points, normals, ring_grid, sign, core_radius_sq, mirror_y, 
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
-def _influence_parallel(points, normals, ring_grid, sign, core_radius_sq, mirror_y, out):
+def _influence_parallel(points, normals, ring_grid, sign, core_radius_sq, mirror_y, scully,
+                        out):
     npts = points.shape[0]
     nblocks = (npts + _POINT_BLOCK - 1) // _POINT_BLOCK
     for b in nb.prange(nblocks):
-        _influence_rows(points, normals, ring_grid, sign, core_radius_sq, mirror_y, out,
-                        b * _POINT_BLOCK, min(npts, (b + 1) * _POINT_BLOCK))
+        _influence_rows(points, normals, ring_grid, sign, core_radius_sq, mirror_y, scully,
+                        out, b * _POINT_BLOCK, min(npts, (b + 1) * _POINT_BLOCK))
 
 
-def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirror_y=False):
+def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirror_y=False,
+                          scully=False):
     """Normal-wash ``A[i, k] = n_i . u_k(P_i)`` of the unit rings of a ring grid.
 
     ``points``/``normals`` (N,3); ``ring_grid`` (nc+1, ns+1, 3) ring vertices; ring
     ``k = i*ns + j`` is traversed ``(i,j+1) -> (i,j) -> (i+1,j) -> (i+1,j+1)`` with circulation
     ``sign`` (the lattice orientation; see :mod:`insectdyn.aero.lattice`).  With ``mirror_y``
     the rings are the mirror images in the plane y = 0 (vertices y -> -y, circulation
-    negated, because vorticity is a pseudovector), Katz & Plotkin sec. 12.3.
+    negated, because vorticity is a pseudovector), Katz & Plotkin sec. 12.3.  ``scully``:
+    Scully core profile (Ptera Software's) instead of Vatistas n = 2.
     """
     points = np.ascontiguousarray(points, dtype=np.float64)
     normals = np.ascontiguousarray(normals, dtype=np.float64)
     ring_grid = np.ascontiguousarray(ring_grid, dtype=np.float64)
     nc, ns = ring_grid.shape[0] - 1, ring_grid.shape[1] - 1
     out = np.empty((points.shape[0], nc * ns))
-    args = (points, normals, ring_grid, float(sign), float(core_radius_sq), bool(mirror_y), out)
+    args = (points, normals, ring_grid, float(sign), float(core_radius_sq), bool(mirror_y),
+            bool(scully), out)
     if 4 * out.size >= _PARALLEL_WORK:
         _influence_parallel(*args)
     else:
@@ -381,6 +401,215 @@ def _write_leg(vertices, ra, ja, rb, jb, gleg, gsign, ysign, age, core0_sq, grow
 
 
 # ----------------------------------------------------------------------------------------------
+# Vertex-based evaluation of structured sheets.  Every vertex of a ring sheet is the end of up
+# to four merged legs, so the point-to-vertex offsets r = P - V and their lengths |r| are
+# computed once per vertex (one square root per vertex instead of two per leg); each leg then
+# needs one division and, for the Vatistas n = 2 core, one square root.  The legs of a block of
+# vertex rows are consecutive pairs of the flattened vertex array: spanwise legs (k, k+1)
+# (zero strength across row ends and block boundaries) and chordwise legs (k, k+w), w the row
+# length, so the inner loops have contiguous loads and vectorise.
+# ----------------------------------------------------------------------------------------------
+#: Rows of a leg block: Gamma/(4 pi), core term (rc^2 |r0|^2 for Scully, its square for
+#: Vatistas n = 2), r0 = B - A (3).
+LEG_ROWS = 5
+
+
+@nb.njit(cache=True, error_model="numpy")
+def sheet_vertex_count(n_rows, n_cols):
+    """Number of vertices of a sheet of ``n_rows x n_cols`` rings."""
+    return (n_rows + 1) * (n_cols + 1)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _leg_core_term(rc2, r0sq, scully):
+    core = rc2 * r0sq
+    return core if scully else core * core
+
+
+@nb.njit(cache=True, error_model="numpy")
+def pack_sheet_vertices(
+    vertices, gamma, sign, row_age, core0_sq, growth, squire, first_row_core_sq, min_core_sq,
+    mirror_y, scully, verts, span, chord, v0,
+):
+    """Write a structured ring sheet into a vertex block at column ``v0``.
+
+    ``vertices`` (R+1, S+1, 3), ``gamma`` (R, S): as :func:`pack_sheet_segments` (same merged
+    leg strengths and core radii, ``min_core_sq`` a floor of every core radius squared, e.g.
+    Krasny's smoothing).  ``verts`` (3, V) receives the vertices; ``span`` (LEG_ROWS, V) at
+    column k the leg k -> k+1 (spanwise), ``chord`` (LEG_ROWS, V) the leg k -> k+S+1
+    (chordwise).  Columns of legs that do not exist (a row's last vertex; the last vertex row)
+    get zero strength and a unit core term.  ``scully`` selects the core term of the Scully
+    profile (``rc^2 |r0|^2``) instead of Vatistas n = 2 (its square).  Returns ``v0`` plus
+    the number of vertices written.
+    """
+    nr = gamma.shape[0]
+    ncol = gamma.shape[1]
+    w = ncol + 1
+    ysign = -1.0 if mirror_y else 1.0
+    gsign = -sign * _INV_4PI if mirror_y else sign * _INV_4PI
+    for r in range(nr + 1):
+        for j in range(w):
+            k = v0 + r * w + j
+            verts[0, k] = vertices[r, j, 0]
+            verts[1, k] = ysign * vertices[r, j, 1]
+            verts[2, k] = vertices[r, j, 2]
+            for row in range(LEG_ROWS):
+                span[row, k] = 0.0
+                chord[row, k] = 0.0
+            span[1, k] = 1.0
+            chord[1, k] = 1.0
+    for r in range(nr + 1):
+        for j in range(ncol):
+            gprev = gamma[r - 1, j] if r > 0 else 0.0
+            gcur = gamma[r, j] if r < nr else 0.0
+            gleg = gprev - gcur
+            if r == 0:
+                rc2 = first_row_core_sq
+            else:
+                rc2 = core0_sq + growth * (1.0 + squire * abs(gleg)) * row_age[r]
+            _write_vertex_leg(vertices, r, j, r, j + 1, gsign * gleg, max(rc2, min_core_sq),
+                              ysign, scully, span, v0 + r * w + j)
+    for r in range(nr):
+        age = 0.5 * (row_age[r] + row_age[r + 1])
+        for j in range(w):
+            gcur = gamma[r, j] if j < ncol else 0.0
+            gprev = gamma[r, j - 1] if j > 0 else 0.0
+            gleg = gcur - gprev
+            rc2 = core0_sq + growth * (1.0 + squire * abs(gleg)) * age
+            _write_vertex_leg(vertices, r, j, r + 1, j, gsign * gleg, max(rc2, min_core_sq),
+                              ysign, scully, chord, v0 + r * w + j)
+    return v0 + (nr + 1) * w
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _write_vertex_leg(vertices, ra, ja, rb, jb, g4pi, rc2, ysign, scully, legs, k):
+    r0x = vertices[rb, jb, 0] - vertices[ra, ja, 0]
+    r0y = ysign * (vertices[rb, jb, 1] - vertices[ra, ja, 1])
+    r0z = vertices[rb, jb, 2] - vertices[ra, ja, 2]
+    legs[0, k] = g4pi
+    legs[1, k] = _leg_core_term(rc2, r0x * r0x + r0y * r0y + r0z * r0z, scully)
+    legs[2, k] = r0x
+    legs[3, k] = r0y
+    legs[4, k] = r0z
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH, inline="always")
+def _vertex_leg(r1x, r1y, r1z, n1, r2x, r2y, r2z, n2, g4pi, core, r0x, r0y, r0z, scully):
+    """Cored leg velocity from the vertex offsets r1 = P - A, r2 = P - B, their lengths n1,
+    n2, and r0 = B - A (exact, from the vertices)::
+
+        u = g4pi (r1 x r2) (d1 n2 - d2 n1) / (n1 n2 D),  d_k = r0 . r_k,
+        D = |r1 x r2|^2 + rc^2 |r0|^2            (Scully, Vatistas n = 1)
+        D = sqrt(|r1 x r2|^4 + rc^4 |r0|^4)      (Vatistas n = 2)
+    """
+    cx = r1y * r2z - r1z * r2y
+    cy = r1z * r2x - r1x * r2z
+    cz = r1x * r2y - r1y * r2x
+    c2 = cx * cx + cy * cy + cz * cz
+    d1 = r0x * r1x + r0y * r1y + r0z * r1z
+    d2 = r0x * r2x + r0y * r2y + r0z * r2z
+    den = c2 + core if scully else math.sqrt(c2 * c2 + core)
+    f = g4pi * (d1 * n2 - d2 * n1) / max(n1 * n2 * den, _TINY)
+    return f * cx, f * cy, f * cz
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+def _sum_legs(rx, ry, rz, rn, legs, k0, k1, w, scully):
+    """Sum of the legs k -> k+w for k in [k0, k1).  The arrays are sliced so that the loop
+    indices are non-negative loop counters (an offset index ``k + w`` defeats the wrap-around
+    analysis and turns the loads into gathers); one loop per core profile keeps the branch
+    outside the vectorised loop."""
+    n = k1 - k0
+    ax, ay, az, an = rx[k0:k1], ry[k0:k1], rz[k0:k1], rn[k0:k1]
+    bx, by, bz, bn = rx[k0 + w:k1 + w], ry[k0 + w:k1 + w], rz[k0 + w:k1 + w], rn[k0 + w:k1 + w]
+    g, c = legs[0, k0:k1], legs[1, k0:k1]
+    r0x, r0y, r0z = legs[2, k0:k1], legs[3, k0:k1], legs[4, k0:k1]
+    ux = 0.0
+    uy = 0.0
+    uz = 0.0
+    if scully:
+        for k in range(n):
+            vx, vy, vz = _vertex_leg(ax[k], ay[k], az[k], an[k], bx[k], by[k], bz[k], bn[k],
+                                     g[k], c[k], r0x[k], r0y[k], r0z[k], True)
+            ux += vx
+            uy += vy
+            uz += vz
+    else:
+        for k in range(n):
+            vx, vy, vz = _vertex_leg(ax[k], ay[k], az[k], an[k], bx[k], by[k], bz[k], bn[k],
+                                     g[k], c[k], r0x[k], r0y[k], r0z[k], False)
+            ux += vx
+            uy += vy
+            uz += vz
+    return ux, uy, uz
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+def _sheet_rows(points, verts, span, chord, blocks, scully, out, i0, i1):
+    """Rows i0..i1-1 of :func:`sheet_velocity`."""
+    nv = verts.shape[1]
+    rx = np.empty(nv)
+    ry = np.empty(nv)
+    rz = np.empty(nv)
+    rn = np.empty(nv)
+    vx = verts[0]
+    vy = verts[1]
+    vz = verts[2]
+    for i in range(i0, i1):
+        px = points[i, 0]
+        py = points[i, 1]
+        pz = points[i, 2]
+        for v in range(nv):
+            ex = px - vx[v]
+            ey = py - vy[v]
+            ez = pz - vz[v]
+            rx[v] = ex
+            ry[v] = ey
+            rz[v] = ez
+            rn[v] = math.sqrt(ex * ex + ey * ey + ez * ez)
+        ux, uy, uz = _sum_legs(rx, ry, rz, rn, span, 0, nv - 1, 1, scully)
+        for b in range(blocks.shape[0]):
+            wx, wy, wz = _sum_legs(rx, ry, rz, rn, chord, blocks[b, 0],
+                                   blocks[b, 1] - blocks[b, 2], blocks[b, 2], scully)
+            ux += wx
+            uy += wy
+            uz += wz
+        out[i, 0] = ux
+        out[i, 1] = uy
+        out[i, 2] = uz
+
+
+@nb.njit(cache=True, error_model="numpy", parallel=True)
+def _sheet_parallel(points, verts, span, chord, blocks, scully, out):
+    npts = points.shape[0]
+    nblocks = (npts + _POINT_BLOCK - 1) // _POINT_BLOCK
+    for b in nb.prange(nblocks):
+        _sheet_rows(points, verts, span, chord, blocks, scully, out, b * _POINT_BLOCK,
+                    min(npts, (b + 1) * _POINT_BLOCK))
+
+
+def sheet_velocity(points, verts, span, chord, blocks, scully=False):
+    """Velocity (P,3) induced at ``points`` by vertex blocks of structured sheets.
+
+    ``verts``, ``span``, ``chord`` as written by :func:`pack_sheet_vertices`; ``blocks``
+    (B, 3) int64 rows ``(v0, v1, w)``: the vertex columns [v0, v1) of one sheet with rows of
+    ``w`` vertices.  ``scully``: the core term was packed for the Scully profile.  Calls above
+    ``_SHEET_PARALLEL_WORK`` point-leg pairs run in parallel (``prange`` over point blocks).
+    """
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    out = np.zeros((points.shape[0], 3))
+    if points.shape[0] == 0 or verts.shape[1] == 0:
+        return out
+    args = (points, verts, span, chord, np.ascontiguousarray(blocks, dtype=np.int64),
+            bool(scully), out)
+    if 2 * points.shape[0] * verts.shape[1] >= _SHEET_PARALLEL_WORK:
+        _sheet_parallel(*args)
+    else:
+        _sheet_rows(*args, 0, points.shape[0])
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
 # Dense LU in numba: the per-step systems are small (N ~ 100-500) and a threaded BLAS on a busy
 # machine is 100x slower than one core for them.  No fast-math here: the residual test must see
 # NaN and infinity.
@@ -413,12 +642,15 @@ def lu_factor(a):
         if pivot == 0.0:
             continue
         inv = 1.0 / pivot
+        # Row views: the compiler cannot prove that rows i and k of one 2-D array do not
+        # overlap and would not vectorise the update otherwise (3.5x slower at n = 192).
+        row_k = lu[k, k + 1 :]
         for i in range(k + 1, n):
             m = lu[i, k] * inv
             lu[i, k] = m
-            if m != 0.0:
-                for j in range(k + 1, n):
-                    lu[i, j] -= m * lu[k, j]
+            row_i = lu[i, k + 1 :]
+            for j in range(row_k.size):
+                row_i[j] -= m * row_k[j]
     return lu, piv
 
 

@@ -10,9 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 
-def segment_velocity(points, start, end, gamma, core_radius_sq):
+def segment_velocity(points, start, end, gamma, core_radius_sq, scully=False):
     """Velocity (P,3) of straight segments at points, Katz & Plotkin eq. 10.115 times the
-    Vatistas n = 2 core factor ``h^2 / sqrt(rc^4 + h^4)`` (``h`` the distance from the line).
+    Vatistas n = 2 core factor ``h^2 / sqrt(rc^4 + h^4)`` (``h`` the distance from the line),
+    or with ``scully`` the Scully (n = 1) factor ``h^2 / (h^2 + rc^2)``.
 
     Undefined (division by zero) for points on a segment's line; the tests avoid those.
     """
@@ -28,7 +29,8 @@ def segment_velocity(points, start, end, gamma, core_radius_sq):
     n2 = np.linalg.norm(r2, axis=-1)
     k = np.sum(r0 * (r1 / n1[..., None] - r2 / n2[..., None]), axis=-1)
     h2 = cross2 / np.sum(r0**2, axis=-1)
-    core = h2 / np.sqrt(np.asarray(core_radius_sq)[None] ** 2 + h2**2)
+    rc2 = np.asarray(core_radius_sq)[None]
+    core = h2 / (h2 + rc2) if scully else h2 / np.sqrt(rc2**2 + h2**2)
     coef = np.asarray(gamma)[None] / (4.0 * np.pi) * k / cross2 * core
     return np.sum(coef[..., None] * cross, axis=1)
 
@@ -48,7 +50,8 @@ def ring_legs(ring_grid, gamma, sign):
     return np.array(starts), np.array(ends), np.array(strengths)
 
 
-def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirror_y=False):
+def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirror_y=False,
+                          scully=False):
     """Normal-wash of each unit ring at each point, one ring at a time."""
     grid = np.array(ring_grid, dtype=float)
     s = float(sign)
@@ -62,7 +65,7 @@ def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirr
             unit = np.zeros((nc, ns))
             unit[i, j] = 1.0
             a, b, g = ring_legs(grid[i : i + 2, j : j + 2], unit[i : i + 1, j : j + 1], s)
-            u = segment_velocity(points, a, b, g, np.full(len(g), core_radius_sq))
+            u = segment_velocity(points, a, b, g, np.full(len(g), core_radius_sq), scully)
             out[:, i * ns + j] = np.sum(u * normals, axis=1)
     return out
 

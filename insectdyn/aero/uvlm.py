@@ -91,6 +91,7 @@ Pose = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 _SOLVE_RESIDUAL_TOL = 1e-8
 _ROTATION_TOL = 1e-8
+_CORE_PROFILES = ("vatistas2", "scully")
 
 
 # ============================================================================== options
@@ -129,6 +130,10 @@ class UVLMOptions:
             step in mean panel chords (module docstring).
         max_induced_speed_ratio: a wake vertex faster than this times the fastest panel speed
             relative to the air so far in the run is a blow-up (ConvergenceError).
+        core_profile: velocity profile of every vortex core: "vatistas2" (default,
+            ``h^2 / sqrt(h^4 + rc^4)``, Vatistas, Kozel & Mih 1991, close to Lamb--Oseen) or
+            "scully" (``h^2 / (h^2 + rc^2)``, Vatistas n = 1, the profile of Ptera Software's
+            kernel, Nguyen et al. 2016), ``h`` the distance from the vortex line.
     """
 
     rho: float = 1.225
@@ -146,6 +151,7 @@ class UVLMOptions:
     min_shed_ratio: float = 0.02
     max_shed_ratio: float = 10.0
     max_induced_speed_ratio: float = 1e3
+    core_profile: str = "vatistas2"
 
     def __post_init__(self) -> None:
         def positive(name: str, upper: float = math.inf, allow_equal_upper: bool = True) -> None:
@@ -196,6 +202,11 @@ class UVLMOptions:
             raise ParameterError(
                 "UVLMOptions.prescribed_wake_velocity must be 3 finite numbers (m/s), got "
                 f"{self.prescribed_wake_velocity!r}"
+            )
+        if self.core_profile not in _CORE_PROFILES:
+            raise ParameterError(
+                f"UVLMOptions.core_profile must be one of {_CORE_PROFILES}, got "
+                f"{self.core_profile!r}"
             )
         for name in ("free_wake", "lev_suction"):
             if not isinstance(getattr(self, name), bool):
@@ -354,6 +365,7 @@ class _Surface:
         self.nc, self.ns = lat.nc, lat.ns
         self.n = lat.n_panels
         self.sign = float(lat.orientation)
+        self.scully = options.core_profile == "scully"
         c = lat.corners
         a, b, d, e = c[:-1, :-1], c[:-1, 1:], c[1:, :-1], c[1:, 1:]
         chord_vec = 0.5 * ((d + e) - (a + b))  # leading -> trailing edge
@@ -390,7 +402,7 @@ class _Surface:
         # Own influence matrix in local coordinates (invariant under rigid motion).
         self.a_own = kernels.ring_influence_matrix(
             self.loc_colloc, self.loc_normals, self.loc_rings, self.sign, self.bound_core_sq,
-            False,
+            False, self.scully,
         )
         # Wake storage, newest row first: vertex rows (cap+1, ns+1, 3), rings (cap, ns).
         cap = 64
@@ -429,7 +441,8 @@ class _Surface:
             grid = np.ascontiguousarray(np.stack([self.loc_rings[-2], shed_local]))
             # Own influence of the trailing-edge rings with the moved trailing leg (local frame).
             self.a_te = kernels.ring_influence_matrix(
-                self.loc_colloc, self.loc_normals, grid, self.sign, self.bound_core_sq, False
+                self.loc_colloc, self.loc_normals, grid, self.sign, self.bound_core_sq, False,
+                self.scully,
             )
 
     def te_points(self, R: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -529,10 +542,64 @@ def _pack(surfaces: Sequence[_Surface], which: str, t: float, options: UVLMOptio
     return out
 
 
-def _velocity(points: np.ndarray, soa: np.ndarray) -> np.ndarray:
-    if soa.shape[1] == 0 or points.shape[0] == 0:
+#: Vertex blocks of structured sheets for :func:`kernels.sheet_velocity`:
+#: (verts (3, V), span legs, chord legs (LEG_ROWS, V), blocks (B, 3), scully).
+Sheets = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]
+
+
+def _pack_vertices(surfaces: Sequence[_Surface], kinds: Sequence[str], t: float,
+                   options: UVLMOptions, symmetry: bool, convect: bool = False,
+                   core0: float | None = None) -> Sheets:
+    """Vertex blocks of the bound sheets and/or wakes (``kinds`` from "bound", "wake") of all
+    surfaces, plus their mirror images: the same legs, strengths and cores as :func:`_pack`
+    (``convect``: cores for evaluation at wake vertices, floored by Krasny's smoothing;
+    ``core0`` overrides the wake's initial core), evaluated per vertex."""
+    growth = 4.0 * options.lamb_oseen_a * options.nu
+    squire = options.squire_a1 / options.nu
+    scully = options.core_profile == "scully"
+    items = []
+    for kind in kinds:
+        for s in surfaces:
+            rows = s.nc if kind == "bound" else s.n_rows
+            if rows > 0:
+                items.append((kind, s, rows))
+    nv = sum(kernels.sheet_vertex_count(rows, s.ns) for _, s, rows in items)
+    nv *= 2 if symmetry else 1
+    verts = np.empty((3, nv))
+    span = np.empty((kernels.LEG_ROWS, nv))
+    chord = np.empty((kernels.LEG_ROWS, nv))
+    blocks = np.empty((len(items) * (2 if symmetry else 1), 3), dtype=np.int64)
+    v0 = 0
+    b = 0
+    for mirror in (False, True) if symmetry else (False,):
+        for kind, s, rows in items:
+            # Cores: at collocation points the bound legs and the coincident first wake row use
+            # the (negligible) bound core; at wake vertices both use the wake's initial core.
+            first = s.core0_sq if convect else s.bound_core_sq
+            floor = s.smooth_sq if convect else 0.0
+            if kind == "bound":
+                v1 = kernels.pack_sheet_vertices(
+                    s.rings, s.gamma, s.sign, np.zeros(s.nc + 1), first, 0.0, 0.0, first,
+                    floor, mirror, scully, verts, span, chord, v0,
+                )
+            else:
+                ages = t - s.wake_birth[: rows + 1]
+                v1 = kernels.pack_sheet_vertices(
+                    s.wake_verts[: rows + 1], s.wake_gamma[:rows], s.sign, ages,
+                    s.core0_sq if core0 is None else core0, growth, squire, first, floor,
+                    mirror, scully, verts, span, chord, v0,
+                )
+            blocks[b] = (v0, v1, s.ns + 1)
+            v0, b = v1, b + 1
+    return verts, span, chord, blocks, scully
+
+
+def _velocity(points: np.ndarray, sheets: Sheets) -> np.ndarray:
+    verts, span, chord, blocks, scully = sheets
+    if verts.shape[1] == 0 or points.shape[0] == 0:
         return np.zeros((points.shape[0], 3))
-    return kernels.induced_velocity_soa(np.ascontiguousarray(points), soa, 0.0)
+    return kernels.sheet_velocity(points, verts, span, chord, blocks, scully)
+
 
 
 # ============================================================================== loads
@@ -679,7 +746,7 @@ class UVLMSolver:
         self.n_steps_taken = 0
         self.time: float | None = None
         self._freestream_prev = np.zeros(3)
-        self._soa_convect: np.ndarray | None = None
+        self._soa_convect: Sheets | None = None
         self._u_ref = 0.0
 
     # --------------------------------------------------------------- public helpers
@@ -751,18 +818,17 @@ class UVLMSolver:
             s.place(pose, f_shed * (vinf - s.te_velocity(pose)) * dt)
             s.shed(t)
             s.truncate(t, self.options.wake_max_age)
-        wake_soa = _pack(self._surf, "wake", t, self.options, self.symmetry)
+        wake_sheets = _pack_vertices(self._surf, ("wake",), t, self.options, self.symmetry)
         colloc = np.concatenate([s.colloc for s in self._surf])
-        u_wake = _velocity(colloc, wake_soa)
+        u_wake = _velocity(colloc, wake_sheets)
         self._solve(vinf, u_wake, n, t)
-        bound_soa = _pack(self._surf, "bound", t, self.options, self.symmetry)
-        u_ind = u_wake + _velocity(colloc, bound_soa)
+        bound_sheets = _pack_vertices(self._surf, ("bound",), t, self.options, self.symmetry)
+        u_ind = u_wake + _velocity(colloc, bound_sheets)
         loads = self._loads(t, dt, vinf, u_ind)
         # State for the convection of the next step (velocity field at this time level).
         if self.options.free_wake:
-            self._soa_convect = np.concatenate(
-                [_pack(self._surf, kind, t, self.options, self.symmetry, convect=True)
-                 for kind in ("wake", "bound")], axis=1,
+            self._soa_convect = _pack_vertices(
+                self._surf, ("wake", "bound"), t, self.options, self.symmetry, convect=True
             )
         self._freestream_prev = vinf
         # Running maximum: a wing momentarily at rest (stroke reversal) is no reference.
@@ -904,11 +970,13 @@ def _assemble(surfaces: Sequence[_Surface], offsets: np.ndarray, symmetry: bool,
                 a[ri, rj] = si.own_matrix()
             else:
                 a[ri, rj] = kernels.ring_influence_matrix(
-                    si.colloc, si.normals, sj.rings, sj.sign, sj.bound_core_sq, False
+                    si.colloc, si.normals, sj.rings, sj.sign, sj.bound_core_sq, False,
+                    sj.scully,
                 )
             if symmetry:
                 a[ri, rj] += kernels.ring_influence_matrix(
-                    si.colloc, si.normals, sj.rings, sj.sign, sj.bound_core_sq, True
+                    si.colloc, si.normals, sj.rings, sj.sign, sj.bound_core_sq, True,
+                    sj.scully,
                 )
     return a
 
@@ -1057,7 +1125,7 @@ def steady_solve(
         cols = offsets[j] + (s.nc - 1) * s.ns + np.arange(s.ns)
         for mirror in (False, True) if symmetry else (False,):
             a[:, cols] += kernels.ring_influence_matrix(
-                colloc, normals, s.wake_verts, s.sign, s.bound_core_sq, mirror
+                colloc, normals, s.wake_verts, s.sign, s.bound_core_sq, mirror, s.scully
             )
     b = -(normals @ vinf)
     gam, res = kernels.solve_dense(a, b)
@@ -1068,9 +1136,9 @@ def steady_solve(
         s.wake_gamma = np.ascontiguousarray(s.gamma[-1:].copy())
         s.wake_birth = np.zeros(2)
         s.n_rows = 1
-    bound = _pack(surf, "bound", 0.0, options, symmetry)
-    wake = _pack(surf, "wake", 0.0, options, symmetry, core0=surf[0].bound_core_sq)
-    u_ind = _velocity(colloc, np.concatenate([bound, wake], axis=1))
+    bound = _pack_vertices(surf, ("bound",), 0.0, options, symmetry)
+    wake = _pack_vertices(surf, ("wake",), 0.0, options, symmetry, core0=surf[0].bound_core_sq)
+    u_ind = _velocity(colloc, bound) + _velocity(colloc, wake)
     forces, moments, pj = [], [], []
     k = 0
     for s in surf:

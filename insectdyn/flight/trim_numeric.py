@@ -1,9 +1,9 @@
 """Trim and Floquet analysis for aerodynamic models without a CasADi form (the UVLM).
 
 The equations are those of :mod:`insectdyn.flight.trim` (same unknowns, same scaled residuals),
-evaluated by simulation with the numpy/Pinocchio path and solved by Newton's method with a
-forward-difference Jacobian, Broyden rank-one updates between Jacobians and a backtracking line
-search. The wake is carried from wingbeat to wingbeat:
+evaluated by simulation with the numpy/Pinocchio path and solved by Levenberg–Marquardt with
+forward-difference Jacobians (:func:`levenberg_marquardt`); ``iterations`` counts residual
+evaluations. The wake is carried from wingbeat to wingbeat:
 
 - ``"averaged"``: the tethered wingbeat mean of the last of ``1 + warmup`` wingbeats;
 - ``"periodic"``: free flight for ``warmup`` wingbeats from the unknown state, then the residual
@@ -22,6 +22,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
+from scipy.optimize import least_squares
 
 from insectdyn.aero.base import AeroModel, resolve_aero
 from insectdyn.dynamics.multibody import full_state
@@ -155,10 +156,35 @@ def newton_broyden(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
     return z, r, max_iter
 
 
+def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
+                        scale: np.ndarray, tol: float, max_evaluations: int,
+                        ) -> tuple[np.ndarray, np.ndarray, int]:
+    """Root of ``residual`` by Levenberg–Marquardt (MINPACK through ``scipy.optimize``) with
+    forward-difference Jacobians (relative step 1e-6) and variables scaled by ``scale``.
+
+    Used for the periodic orbit: with the UVLM the wingbeat map is far from linear over a
+    Newton step from the averaged trim (a damped Newton with Broyden updates stalled at residual
+    0.03), where LM's trust region converged to 2e-15 in 11 evaluations. (The averaged trim,
+    three unknowns, converges faster with :func:`newton_broyden`.) A step that breaks the UVLM's
+    shedding rule counts as a large residual, so the trust region shrinks. Returns the iterate,
+    its residual and the number of residual evaluations."""
+
+    def safe(z: np.ndarray) -> np.ndarray:
+        try:
+            return residual(z)
+        except ParameterError:
+            return np.full(len(z0), 10.0)
+
+    sol = least_squares(safe, z0, x_scale=scale, diff_step=1e-6, method="lm",
+                        xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_evaluations)
+    r = residual(sol.x) if np.max(np.abs(sol.fun)) < 10.0 else sol.fun
+    return sol.x, np.asarray(r), int(sol.nfev)
+
+
 def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
                  method: str = "periodic", initial: TrimResult | None = None,
                  n_steps: int = 40, warmup: int = 1, tol: float = 1e-7,
-                 max_iter: int = 30) -> TrimResult:
+                 max_evaluations: int = 60) -> TrimResult:
     """Trim with any aerodynamic model (module docstring); ``initial`` (default: the CasADi
     quasi-steady periodic trim) gives the starting point and the kinematics shape."""
     from insectdyn.flight.trim import trim
@@ -175,16 +201,15 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
                    math.radians(initial.alpha_mean_deg)])
     U = reference_scales(model, kin0).U
     res = _averaged_residual(model, kin0, aero_model, speed, n_steps, warmup)
-    z, r, it = newton_broyden(res, p0, np.array([1e-4 * p0[0], 1e-5, 1e-5]), tol, max_iter,
+    scale_p = np.array([0.05 * p0[0], 0.1, 0.1])
+    z, r, it = newton_broyden(res, p0, np.array([1e-4 * p0[0], 1e-5, 1e-5]), tol, 30,
                               max_step=np.array([0.1 * p0[0], 0.1, 0.1]))
     p, x0 = z, BodyState.longitudinal(speed, 0.0, 0.0, kin0.body_angle)
     if method == "periodic":  # from the averaged trim, with the initial trim's body state
         res = _periodic_residual(model, kin0, aero_model, speed, U, n_steps, warmup)
         z0 = np.concatenate([p, _planar(initial.x0.q_base, initial.x0.v_base)])
-        steps = np.array([1e-4 * p0[0], 1e-5, 1e-5, 1e-5 * U, 1e-5 * U, 1e-4 * p0[0], 1e-5])
-        limits = np.array([0.1 * p0[0], 0.1, 0.1, 0.2 * U, 0.2 * U, 2.0 * p0[0], 0.1])
-        z, r, it_p = newton_broyden(res, z0, steps, tol, max_iter, max_step=limits,
-                                    broyden=False)
+        scale = np.concatenate([scale_p, [0.1 * U, 0.1 * U, 0.1 * p0[0], 0.1]])
+        z, r, it_p = levenberg_marquardt(res, z0, scale, tol, max_evaluations)
         it += it_p
         p = z[:3]
         last, _ = _last_wingbeat(model, _kin(kin0, p), aero_model, _state(z[3:]), n_steps,
@@ -210,14 +235,19 @@ def floquet_numeric(model: InsectModel, trim_result: TrimResult, aero: str | Aer
     U, T = scales.U, scales.T
     warm = simulate(model, kin, aero_model, t_end=max(warmup, 1) * kin.period, x0=tr.x0,
                     steps_per_cycle=tr.n_steps)
-    developed = copy.deepcopy(aero_model)
+    keep = {id(model): model}  # copies of the wake share the (immutable) insect model
+    developed = copy.deepcopy(aero_model, keep.copy())
     t0 = float(warm.t[-1])
     z_ref = _fm_state(_planar(warm.q[-1, :7], warm.v[-1, :6]), U, T)
 
+    p_end = warm.q[-1, :3]  # the wake is where the warm-up left it: start there
+
     def one_wingbeat(zfm: np.ndarray) -> np.ndarray:
-        a = copy.deepcopy(developed)
-        last = simulate(model, kin, a, t_end=kin.period, x0=_state(_planar_from_fm(zfm, U, T)),
-                        steps_per_cycle=tr.n_steps, t0=t0, continue_aero=True)
+        a = copy.deepcopy(developed, keep.copy())
+        x = _state(_planar_from_fm(zfm, U, T))
+        x = BodyState(np.r_[p_end, x.q_base[3:]], x.v_base)
+        last = simulate(model, kin, a, t_end=kin.period, x0=x, steps_per_cycle=tr.n_steps,
+                        t0=t0, continue_aero=True)
         return _fm_state(_planar(last.q[-1, :7], last.v[-1, :6]), U, T)
 
     h = rel_step * np.maximum(1.0, np.abs(z_ref))

@@ -12,9 +12,9 @@ wings-only model named by ``aero``:
 - ``"qs"``: quasi-steady wings, periodic-orbit trim (CasADi), cycle-averaged stability by AD and
   Floquet analysis of the trimmed orbit;
 - ``"uvlm"``: the paper's extended UVLM (leading-edge suction analogy, free wake carried over
-  wingbeats), averaged trim (the numeric periodic-orbit trim does not converge yet, see
-  docs/validation.md) and cycle-averaged stability by central differences; no Floquet analysis
-  (it needs the periodic orbit).
+  wingbeats), periodic-orbit trim by Levenberg–Marquardt on simulated wingbeats, cycle-averaged
+  stability by central differences and Floquet analysis by differences of the simulated
+  wingbeat in the developed wake.
 """
 
 from __future__ import annotations
@@ -55,16 +55,14 @@ AERO_MODELS = ("qs", "uvlm")
 def run_task(model: InsectModel, speed: float, aero: str, n_steps: int | None,
              ) -> dict[str, Any]:
     """Trim, cycle-averaged stability and (quasi-steady) Floquet analysis at one speed."""
-    method = "periodic" if aero == "qs" else "averaged"
-    tr = trim(model, speed, aero=aero, method=method, n_steps=n_steps)
+    tr = trim(model, speed, aero=aero, n_steps=n_steps)
     out: dict[str, Any] = {"speed": speed, "aero": aero, "trim": tr.to_dict()}
     if not tr.converged:
         out["error"] = f"trim did not converge (residual {tr.residual:.3g})"
         return out
     st = stability(model, tr, aero=aero)
     out["stability"] = st.to_dict()
-    if aero == "qs":
-        out["floquet"] = floquet(model, tr, aero=aero, averaged=st).to_dict()
+    out["floquet"] = floquet(model, tr, aero=aero, averaged=st).to_dict()
     return out
 
 
@@ -193,8 +191,7 @@ def write_report(results: list[dict[str, Any]], out: Path, aero: str = "qs") -> 
     if cases:
         figures["eigenvalue_map"] = str(eigenvalue_map(
             cases, out / "fig3_eigenvalues.png", third_label="Floquet exponents per wingbeat",
-            title=f"A⁺ eigenvalues ({wing} wings)"
-                  + (" and Floquet exponents" if aero == "qs" else "")))
+            title=f"A⁺ eigenvalues ({wing} wings) and Floquet exponents"))
     figures["trim"] = str(trim_table_plot(
         [{k: row[k] for k in ("u_e", "f_hz", "phi_mean_deg", "alpha_mean_deg", "body")}
          for row in rows if row["converged"]], out / "table1_trim.png"))

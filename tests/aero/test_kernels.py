@@ -180,3 +180,96 @@ def test_singular_system_reports_infinite_residual():
     a = np.ones((3, 3))
     _, res = kernels.solve_dense(a, np.array([1.0, 2.0, 3.0]))
     assert not res < 1.0
+
+
+def _random_sheet(rng, nr, ncol, x0):
+    verts = np.zeros((nr + 1, ncol + 1, 3))
+    verts[..., 0] = x0 - np.arange(nr + 1)[:, None] * 0.2
+    verts[..., 1] = np.arange(ncol + 1)[None, :] * 0.25
+    verts += 0.02 * rng.normal(size=verts.shape)
+    return verts, rng.normal(size=(nr, ncol))
+
+
+@pytest.mark.parametrize("scully", [False, True])
+def test_vertex_sheet_kernel_equals_ring_by_ring_reference(scully):
+    """Vertex-based evaluation of several sheets (different row lengths, a mirror image, a
+    core floor) equals the textbook ring-by-ring sum of the numpy reference."""
+    rng = np.random.default_rng(5)
+    sheets = [(*_random_sheet(rng, 5, 4, 0.0), 1.0, False),
+              (*_random_sheet(rng, 3, 6, 0.4), -1.0, True)]
+    rc2, floor = 1e-3, 2e-3
+    nv = sum(kernels.sheet_vertex_count(*g.shape) for _, g, _, _ in sheets)
+    verts, span, chord = (np.empty((3, nv)), np.empty((kernels.LEG_ROWS, nv)),
+                          np.empty((kernels.LEG_ROWS, nv)))
+    blocks, v0 = [], 0
+    a_all, b_all, g_all = [], [], []
+    for v, gam, sign, mirror in sheets:
+        nr = gam.shape[0]
+        v1 = kernels.pack_sheet_vertices(v, gam, sign, np.zeros(nr + 1), rc2, 0.0, 0.0, rc2,
+                                         floor, mirror, scully, verts, span, chord, v0)
+        blocks.append((v0, v1, gam.shape[1] + 1))
+        v0 = v1
+        vm = v * np.array([1.0, -1.0, 1.0]) if mirror else v
+        a, b, g = ref.ring_legs(vm, gam, -sign if mirror else sign)
+        a_all.append(a)
+        b_all.append(b)
+        g_all.append(g)
+    assert v0 == nv
+    pts = rng.normal(size=(40, 3))
+    a, b, g = np.concatenate(a_all), np.concatenate(b_all), np.concatenate(g_all)
+    u_ref = ref.segment_velocity(pts, a, b, g, np.full(len(g), floor), scully)
+    u = kernels.sheet_velocity(pts, verts, span, chord, np.array(blocks), scully)
+    assert _rel_err(u, u_ref) < 1e-11  # a longer sum: a little more round-off
+    big = np.repeat(pts, 1000, axis=0)  # the parallel path
+    assert 2 * big.shape[0] * nv >= kernels._SHEET_PARALLEL_WORK
+    u_par = kernels.sheet_velocity(big, verts, span, chord, np.array(blocks), scully)
+    assert _rel_err(u_par[::1000], u) < REL
+
+
+def test_vertex_sheet_kernel_matches_segment_block():
+    """The vertex kernel and the segment block (pack_sheet_segments) carry the same legs and
+    core radii (with core growth): same velocities up to round-off."""
+    rng = np.random.default_rng(6)
+    verts, gam = _random_sheet(rng, 6, 5, 0.0)
+    ages = np.linspace(0.0, 0.5, 7)
+    r0sq, growth, squire, first = 1e-3, 4 * 1.25643 * 1.5e-5, 1e-4 / 1.5e-5, 1e-6
+    m = kernels.sheet_segment_count(6, 5)
+    soa = np.empty((kernels.SOA_ROWS, m))
+    kernels.pack_sheet_segments(verts, gam, 1.0, ages, r0sq, growth, squire, first, soa, 0,
+                                False)
+    nv = kernels.sheet_vertex_count(6, 5)
+    vb, sp, ch = np.empty((3, nv)), np.empty((5, nv)), np.empty((5, nv))
+    kernels.pack_sheet_vertices(verts, gam, 1.0, ages, r0sq, growth, squire, first, 0.0, False,
+                                False, vb, sp, ch, 0)
+    pts = rng.normal(size=(30, 3)) * 0.5
+    u = kernels.sheet_velocity(pts, vb, sp, ch, np.array([[0, nv, 6]]))
+    assert _rel_err(u, kernels.induced_velocity_soa(pts, soa)) < REL
+
+
+@pytest.mark.validation
+def test_long_segment_is_a_scully_line_vortex():
+    """Scully core (Vatistas n = 1): u = Gamma/(2 pi) h / (h^2 + rc^2) on the mid-plane of a
+    long segment, up to the finite-length deficit ~ 2 h^2 / L^2."""
+    half, gam, rc = 1e3, 2.0, 0.1
+    verts = np.array([[[-half, 0.0, 0.0]], [[half, 0.0, 0.0]]])  # one chordwise leg
+    vb, sp, ch = np.empty((3, 2)), np.empty((5, 2)), np.empty((5, 2))
+    kernels.pack_sheet_vertices(verts, np.zeros((1, 0)), 1.0, np.zeros(2), rc**2, 0.0, 0.0,
+                                rc**2, 0.0, False, True, vb, sp, ch, 0)
+    ch[0, 0] = gam / (4 * np.pi)  # the single leg carries Gamma
+    for h in (0.05, 0.1, 0.3, 3.0):
+        u = kernels.sheet_velocity(np.array([[0.0, h, 0.0]]), vb, sp, ch,
+                                   np.array([[0, 2, 1]]), True)[0]
+        exact = gam / (2 * np.pi) * h / (h**2 + rc**2)
+        assert abs(np.linalg.norm(u) / exact - 1) < 4 * h**2 / half**2 + 1e-12
+
+
+def test_scully_ring_influence_matrix_equals_reference():
+    rng = np.random.default_rng(7)
+    grid, _ = _random_sheet(rng, 3, 4, 0.0)
+    pts = rng.normal(size=(12, 3))
+    nrm = rng.normal(size=(12, 3))
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    for mirror in (False, True):
+        a = kernels.ring_influence_matrix(pts, nrm, grid, 1.0, 1e-3, mirror, scully=True)
+        b = ref.ring_influence_matrix(pts, nrm, grid, 1.0, 1e-3, mirror, scully=True)
+        assert _rel_err(a, b) < REL

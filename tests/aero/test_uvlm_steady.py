@@ -11,6 +11,7 @@ import pytest
 from insectdyn.aero import numpy_reference as ref
 from insectdyn.aero.lattice import Lattice
 from insectdyn.aero.uvlm import UVLMOptions, run_prescribed, steady_solve
+from insectdyn.errors import ParameterError
 
 RHO = 1.225
 REF_8X40 = {4: 3.676, 6: 4.276, 8: 4.643}
@@ -135,3 +136,16 @@ def test_time_marching_converges_to_the_steady_solution():
     e100, e200 = np.interp(100, s, err), np.interp(200, s, err)
     assert abs(e200) < 1e-4
     assert abs(e200) < 0.35 * abs(e100)  # ~ (100/200)^2 = 0.25 for a 1/s^2 decay
+
+
+def test_core_profile_changes_only_the_core():
+    """With the (guard-size) bound core the Scully and Vatistas n = 2 profiles differ only
+    within ~1e-6 panel chords of the vortex lines: the steady lift slope is the same to 1e-9."""
+    vat = lift_slope(6, 4, 8)
+    scully = lift_slope(6, 4, 8, options=UVLMOptions(core_profile="scully"))
+    assert scully == pytest.approx(vat, rel=1e-9)
+
+
+def test_unknown_core_profile_is_rejected():
+    with pytest.raises(ParameterError, match="core_profile"):
+        UVLMOptions(core_profile="rankine")

@@ -72,3 +72,15 @@ def test_uvlm_averaged_trim_and_stability(hawkmoth, qs_trim):
     st = stability(hawkmoth, tr, aero=UVLMAero())
     assert st.method == "fd" and np.isfinite(st.a_plus).all()
     assert len(st.modes) >= 3
+
+
+def test_uvlm_periodic_trim_and_floquet(hawkmoth, qs_trim):
+    """Periodic orbit with the UVLM in a developed wake (one warm-up wingbeat): the scaled
+    equations are solved to 1e-10 (seen: 1e-15); Floquet multipliers are finite and one pair is
+    the oscillatory mode."""
+    tr = trim_numeric(hawkmoth, 2.0, UVLMAero(), initial=qs_trim)
+    assert tr.converged and tr.residual <= 1e-10
+    st = stability(hawkmoth, tr, aero=UVLMAero())
+    fl = floquet(hawkmoth, tr, aero=UVLMAero(), averaged=st)
+    assert np.isfinite(fl.monodromy).all()
+    assert any(abs(complex(mu).imag) > 1e-6 for mu in fl.modes.multipliers)
