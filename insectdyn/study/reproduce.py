@@ -54,15 +54,25 @@ AERO_MODELS = ("qs", "uvlm")
 
 def run_task(model: InsectModel, speed: float, aero: str, n_steps: int | None,
              ) -> dict[str, Any]:
-    """Trim, cycle-averaged stability and (quasi-steady) Floquet analysis at one speed."""
+    """Trim, cycle-averaged stability and Floquet analysis at one speed.
+
+    When the periodic-orbit trim does not converge (it happens with the UVLM at some speeds),
+    the task records that trim and its residual, then falls back to the averaged trim for the
+    cycle-averaged stability (no Floquet analysis without the periodic orbit)."""
     tr = trim(model, speed, aero=aero, n_steps=n_steps)
     out: dict[str, Any] = {"speed": speed, "aero": aero, "trim": tr.to_dict()}
     if not tr.converged:
-        out["error"] = f"trim did not converge (residual {tr.residual:.3g})"
-        return out
+        out["periodic_trim_failed"] = tr.to_dict()
+        out["error"] = f"periodic trim did not converge (residual {tr.residual:.3g})"
+        tr = trim(model, speed, aero=aero, method="averaged", n_steps=n_steps)
+        out["trim"] = tr.to_dict()
+        if not tr.converged:
+            out["error"] += f"; averaged trim neither (residual {tr.residual:.3g})"
+            return out
     st = stability(model, tr, aero=aero)
     out["stability"] = st.to_dict()
-    out["floquet"] = floquet(model, tr, aero=aero, averaged=st).to_dict()
+    if tr.method == "periodic":
+        out["floquet"] = floquet(model, tr, aero=aero, averaged=st).to_dict()
     return out
 
 
@@ -169,7 +179,7 @@ def write_report(results: list[dict[str, Any]], out: Path, aero: str = "qs") -> 
         rows.append({
             "u_e": r["speed"], "f_hz": t["frequency_hz"], "phi_mean_deg": t["phi_mean_deg"],
             "alpha_mean_deg": t["alpha_mean_deg"], "residual": t["residual"],
-            "converged": t["converged"], "body": False,
+            "converged": t["converged"], "trim_method": t["method"], "body": False,
             "paper_f_hz": paper and paper["f_hz"], "paper_phi_mean_deg": paper and
             paper["phi_mean_deg"], "paper_alpha_mean_deg": paper and paper["alpha_mean_deg"],
             "paper_body_f_hz": paper_b and paper_b["f_hz"],
@@ -177,6 +187,7 @@ def write_report(results: list[dict[str, Any]], out: Path, aero: str = "qs") -> 
             "paper_body_alpha_mean_deg": paper_b and paper_b["alpha_mean_deg"],
             "modes": "; ".join(f"{m['name']} ({'stable' if m['stable'] else 'unstable'})"
                                for m in modes) or r.get("error", ""),
+            "note": r.get("error", ""),
         })
     _write_table1(rows, out, wing)
     cases = []
@@ -214,7 +225,7 @@ def _write_table1(rows: list[dict[str, Any]], out: Path, wing: str) -> None:
              f"Ours: hawkmoth, {wing} wings (no body aerodynamics). "
              "Paper: ICAS 2016 Table 1, without (with) body aerodynamics.", "",
              "| u_e m/s | f Hz ours | f Hz paper | φ̄ deg ours | φ̄ deg paper | ᾱ deg ours | "
-             "ᾱ deg paper | residual | modes (ours) |",
+             "ᾱ deg paper | trim, residual | modes (ours, cycle-averaged) |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(
@@ -222,7 +233,8 @@ def _write_table1(rows: list[dict[str, Any]], out: Path, wing: str) -> None:
             f"({_fmt(r['paper_body_f_hz'])}) | {_fmt(r['phi_mean_deg'])} | "
             f"{_fmt(r['paper_phi_mean_deg'])} ({_fmt(r['paper_body_phi_mean_deg'])}) | "
             f"{_fmt(r['alpha_mean_deg'])} | {_fmt(r['paper_alpha_mean_deg'])} "
-            f"({_fmt(r['paper_body_alpha_mean_deg'])}) | {r['residual']:.1e} | {r['modes']} |")
+            f"({_fmt(r['paper_body_alpha_mean_deg'])}) | {r['trim_method']}, "
+            f"{r['residual']:.1e}{' (' + r['note'] + ')' if r['note'] else ''} | {r['modes']} |")
     (out / "table1.md").write_text("\n".join(lines) + "\n")
 
 
