@@ -21,29 +21,17 @@ import numpy as np
 
 from insectdyn.aero.lattice import Lattice
 from insectdyn.aero.uvlm import UVLMOptions, UVLMSolver, cycle_mean, run_prescribed
+from insectdyn.model import WingPlanform, load_parameters
 
 FREQ = 26.0
 M = np.diag([1.0, -1.0, 1.0])
 
-# Hawkmoth planform, Kim et al. 2015 Fig. 1 digitised (y/R, x_LE/R, x_TE/R), scaled to the area
-# R c_bar with R = 51.9 mm, c_bar = 18.26 mm (Berman & Wang 2007).  Source table:
-# /work/shared/reference/hawkmoth.md.  (Replace by the model layer's planform when it exists.)
-HAWKMOTH = np.array([
-    [0.02, 0.0504, -0.1260], [0.05, 0.0783, -0.2047], [0.10, 0.0990, -0.2786],
-    [0.15, 0.1101, -0.2945], [0.20, 0.1177, -0.2946], [0.25, 0.1226, -0.2904],
-    [0.30, 0.1260, -0.2879], [0.35, 0.1282, -0.2801], [0.40, 0.1300, -0.2687],
-    [0.45, 0.1310, -0.2539], [0.50, 0.1314, -0.2130], [0.55, 0.1314, -0.1903],
-    [0.60, 0.1326, -0.1770], [0.65, 0.1320, -0.1649], [0.70, 0.1326, -0.1505],
-    [0.75, 0.1322, -0.1342], [0.80, 0.1297, -0.1094], [0.85, 0.1265, -0.0776],
-    [0.90, 0.1213, -0.0394], [0.95, 0.1099, 0.0045], [0.98, 0.0934, 0.0383],
-])
-
-
 def hawkmoth_wing(nc: int, ns: int) -> Lattice:
-    R, cbar = 0.0519, 0.01826
-    y, le, te = HAWKMOTH.T
-    k = R * cbar / (np.trapezoid(le - te, y) * R**2)
-    return Lattice.from_planform(y * R, le * R * k, te * R * k, nc, ns, spacing="cosine")
+    """The model's hawkmoth planform (scaled to R c̄; pointed tip station dropped)."""
+    pf = WingPlanform.from_parameters(load_parameters().wing)
+    keep = pf.chord > 0
+    return Lattice.from_planform(pf.y[keep], pf.x_le[keep], pf.x_te[keep], nc, ns,
+                                 spacing="cosine")
 
 
 def _rot(axis: int, a: float) -> np.ndarray:

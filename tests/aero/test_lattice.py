@@ -6,18 +6,14 @@ import pytest
 from insectdyn.aero import kernels
 from insectdyn.aero.lattice import Lattice
 from insectdyn.errors import ParameterError
+from insectdyn.model import WingPlanform, load_parameters
 
-# Hawkmoth planform, Kim et al. 2015 Fig. 1 digitised (docs: /work/shared/reference/hawkmoth.md):
-# y/R, x_LE/R, x_TE/R.
-HAWKMOTH = np.array([
-    [0.02, 0.0504, -0.1260], [0.05, 0.0783, -0.2047], [0.10, 0.0990, -0.2786],
-    [0.15, 0.1101, -0.2945], [0.20, 0.1177, -0.2946], [0.25, 0.1226, -0.2904],
-    [0.30, 0.1260, -0.2879], [0.35, 0.1282, -0.2801], [0.40, 0.1300, -0.2687],
-    [0.45, 0.1310, -0.2539], [0.50, 0.1314, -0.2130], [0.55, 0.1314, -0.1903],
-    [0.60, 0.1326, -0.1770], [0.65, 0.1320, -0.1649], [0.70, 0.1326, -0.1505],
-    [0.75, 0.1322, -0.1342], [0.80, 0.1297, -0.1094], [0.85, 0.1265, -0.0776],
-    [0.90, 0.1213, -0.0394], [0.95, 0.1099, 0.0045], [0.98, 0.0934, 0.0383],
-])
+
+def hawkmoth_planform():
+    """The model's left-wing planform (scaled to R c̄) without its pointed tip station."""
+    pf = WingPlanform.from_parameters(load_parameters().wing)
+    keep = pf.chord > 0
+    return pf.y[keep], pf.x_le[keep], pf.x_te[keep], pf.area
 
 
 def test_rectangle_geometry_follows_quarter_three_quarter_rule():
@@ -55,21 +51,21 @@ def test_full_cosine_grid_halves_into_sine_grids():
     assert np.allclose(full.corners[:, 8:], half.corners, atol=1e-14)
 
 
-def test_hawkmoth_planform_scaled_to_area():
-    R, cbar = 0.0519, 0.01826
-    y, le, te = HAWKMOTH.T
-    raw = Lattice.from_planform(y * R, le * R, te * R, 1, 200)
-    k = R * cbar / raw.area  # chord scale for S = R cbar
-    lat = Lattice.from_planform(y * R, le * R * k, te * R * k, 8, 12, spacing="cosine")
+def test_hawkmoth_planform_area_converges():
+    y, le, te, area = hawkmoth_planform()
+    lat = Lattice.from_planform(y, le, te, 8, 12, spacing="cosine")
     # Strip edges lie on the piecewise-linear outline but miss its kinks: the area is a
-    # trapezoid-rule approximation that converges with ns.
+    # trapezoid-rule approximation that converges with ns, to the outline's area less the
+    # dropped tip triangle.
+    target = float(np.trapezoid(le - te, y))
     errors = []
     for ns in (12, 48, 192):
-        fine = Lattice.from_planform(y * R, le * R * k, te * R * k, 2, ns, spacing="cosine")
-        errors.append(abs(fine.area / (R * cbar) - 1.0))
+        fine = Lattice.from_planform(y, le, te, 2, ns, spacing="cosine")
+        errors.append(abs(fine.area / target - 1.0))
     assert errors[0] < 0.02 and errors[2] < errors[1] < errors[0] and errors[2] < 1e-3
+    assert 0.99 * area < target < area  # the tip triangle is 0.3 % of the wing
     assert np.all(lat.areas > 0)
-    assert lat.corners[0, 0, 1] == pytest.approx(0.02 * R)
+    assert lat.corners[0, 0, 1] == pytest.approx(y[0])
 
 
 def test_mirrored_lattice_reflects_geometry_and_keeps_lift_convention():
