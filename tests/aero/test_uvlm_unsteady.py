@@ -17,7 +17,7 @@ from insectdyn.aero.uvlm import (
     steady_solve,
 )
 from insectdyn.errors import ConvergenceError, ParameterError
-from tests.aero.test_lattice import HAWKMOTH
+from tests.aero.test_lattice import hawkmoth_planform
 from tests.aero.test_uvlm_symmetry import hover_pose, mirror_pose, rot_y, small_wing
 
 FIXED = (np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3))
@@ -162,13 +162,9 @@ def test_pressure_jump_integrates_to_the_force_with_suction_analogy():
 
 
 def hawkmoth_wing(nc, ns):
-    """Hawkmoth planform (Kim et al. 2015 Fig. 1) scaled to the area R c_bar (R = 51.9 mm,
-    c_bar = 18.26 mm; Berman & Wang 2007): chords scaled about the hinge line."""
-    R, cbar = 0.0519, 0.01826
-    y, le, te = HAWKMOTH.T
-    area = np.trapezoid(le - te, y) * R**2
-    k = R * cbar / area
-    return Lattice.from_planform(y * R, le * R * k, te * R * k, nc, ns, spacing="cosine")
+    """The model's hawkmoth planform (scaled to R c̄, pointed tip station dropped)."""
+    y, le, te, _ = hawkmoth_planform()
+    return Lattice.from_planform(y, le, te, nc, ns, spacing="cosine")
 
 
 def test_hover_with_wing_flip_lifts_in_both_half_strokes():
