@@ -47,6 +47,21 @@ class BodyState:
         return cls(np.array([x, 0.0, z, *quat]), np.array([u, 0.0, -w, 0.0, -q, 0.0]))
 
     @classmethod
+    def planar(cls, vx: float, vz: float, omega_y: float, psi: float,
+               position: np.ndarray | None = None) -> BodyState:
+        """From the planar state of the trim and Floquet solvers, in Pinocchio's convention:
+        body-local (v_x, v_z, ω_y) and the rotation ψ about +y_G (nose-up pitch Θ = −ψ)."""
+        p = np.zeros(3) if position is None else np.asarray(position, float)
+        quat = [0.0, math.sin(psi / 2), 0.0, math.cos(psi / 2)]
+        return cls(np.r_[p, quat], np.array([vx, 0.0, vz, 0.0, omega_y, 0.0]))
+
+    def planar_state(self) -> np.ndarray:
+        """(v_x, v_z, ω_y, ψ), the inverse of :meth:`planar` for a state in the x–z plane."""
+        R = self.rotation
+        return np.array([self.v_base[0], self.v_base[2], self.v_base[4],
+                         math.atan2(R[0, 2], R[0, 0])])
+
+    @classmethod
     def hover(cls, theta: float = 0.0) -> BodyState:
         return cls.longitudinal(0.0, 0.0, 0.0, theta)
 

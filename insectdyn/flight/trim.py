@@ -187,9 +187,7 @@ def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
         z, r, it = _periodic(wm, model, kin, speed, p, tol, max_iter)
         iterations += it
         p = z[:3]
-        vx, vz, wy, psi = z[3:]
-        quat = [0.0, math.sin(psi / 2), 0.0, math.cos(psi / 2)]
-        x0 = BodyState(np.array([0.0, 0.0, 0.0, *quat]), np.array([vx, 0, vz, 0, wy, 0]))
+        x0 = BodyState.planar(*z[3:])
     residual = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else float("inf")
     trimmed = kin.with_trim(frequency_hz=float(p[0]), phi_mean_deg=math.degrees(p[1]),
                             alpha_mean_deg=math.degrees(p[2]))

@@ -46,16 +46,8 @@ def _kin(kin: WingKinematics, p: np.ndarray) -> WingKinematics:
                          alpha_mean_deg=math.degrees(p[2]))
 
 
-def _state(z: np.ndarray) -> BodyState:
-    vx, vz, wy, psi = z
-    quat = [0.0, math.sin(psi / 2), 0.0, math.cos(psi / 2)]
-    return BodyState(np.array([0.0, 0.0, 0.0, *quat]), np.array([vx, 0.0, vz, 0.0, wy, 0.0]))
-
-
 def _planar(q_base: np.ndarray, v_base: np.ndarray) -> np.ndarray:
-    """(v_x, v_z, ω_y, ψ) of a free-flyer state in the x–z plane."""
-    R = pin.Quaternion(q_base[3:]).toRotationMatrix()
-    return np.array([v_base[0], v_base[2], v_base[4], math.atan2(R[0, 2], R[0, 0])])
+    return BodyState(q_base, v_base).planar_state()
 
 
 def _last_wingbeat(model, kin, aero, x0, n_steps, warmup) -> tuple[Trajectory, Trajectory | None]:
@@ -74,7 +66,7 @@ def _last_wingbeat(model, kin, aero, x0, n_steps, warmup) -> tuple[Trajectory, T
 def _periodic_residual(model, kin0, aero, speed, U, n_steps, warmup):
     def residual(z: np.ndarray) -> np.ndarray:
         kin = _kin(kin0, z[:3])
-        last, _ = _last_wingbeat(model, kin, aero, _state(z[3:]), n_steps, warmup)
+        last, _ = _last_wingbeat(model, kin, aero, BodyState.planar(*z[3:]), n_steps, warmup)
         a = _planar(last.q[0, :7], last.v[0, :6])
         b = _planar(last.q[-1, :7], last.v[-1, :6])
         f = kin.frequency_hz
@@ -194,6 +186,9 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
         raise ParameterError(f"method: {method!r}; allowed: {', '.join(METHODS)}")
     if not (isinstance(warmup, int) and 0 <= warmup <= 20):
         raise ParameterError(f"warmup: {warmup!r} out of allowed range [0, 20] wingbeats")
+    if not (isinstance(max_evaluations, int) and 1 <= max_evaluations <= 10000):
+        raise ParameterError(f"max_evaluations: {max_evaluations!r} out of allowed range "
+                             "[1, 10000]")
     aero_model = resolve_aero(aero, model)
     initial = initial or trim(model, speed, aero="qs", n_steps=n_steps)
     kin0 = initial.kinematics
@@ -212,9 +207,9 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
         z, r, it_p = levenberg_marquardt(res, z0, scale, tol, max_evaluations)
         it += it_p
         p = z[:3]
-        last, _ = _last_wingbeat(model, _kin(kin0, p), aero_model, _state(z[3:]), n_steps,
-                                 warmup)
-        x0 = BodyState(last.q[0, :7] - np.r_[last.q[0, :3], np.zeros(4)], last.v[0, :6])
+        last, _ = _last_wingbeat(model, _kin(kin0, p), aero_model, BodyState.planar(*z[3:]),
+                                 n_steps, warmup)
+        x0 = BodyState.planar(*_planar(last.q[0, :7], last.v[0, :6]))  # re-based at the origin
     residual = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else float("inf")
     kin = _kin(kin0, p)
     return TrimResult(speed=speed, aero=aero_model.name, method=method,
@@ -244,8 +239,7 @@ def floquet_numeric(model: InsectModel, trim_result: TrimResult, aero: str | Aer
 
     def one_wingbeat(zfm: np.ndarray) -> np.ndarray:
         a = copy.deepcopy(developed, keep.copy())
-        x = _state(_planar_from_fm(zfm, U, T))
-        x = BodyState(np.r_[p_end, x.q_base[3:]], x.v_base)
+        x = BodyState.planar(*_planar_from_fm(zfm, U, T), position=p_end)
         last = simulate(model, kin, a, t_end=kin.period, x0=x, steps_per_cycle=tr.n_steps,
                         t0=t0, continue_aero=True)
         return _fm_state(_planar(last.q[-1, :7], last.v[-1, :6]), U, T)

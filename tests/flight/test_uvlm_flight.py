@@ -84,3 +84,15 @@ def test_uvlm_periodic_trim_and_floquet(hawkmoth, qs_trim):
     fl = floquet(hawkmoth, tr, aero=UVLMAero(), averaged=st)
     assert np.isfinite(fl.monodromy).all()
     assert any(abs(complex(mu).imag) > 1e-6 for mu in fl.modes.multipliers)
+
+
+def test_numeric_averaged_trim_reproduces_casadi_averaged(hawkmoth):
+    """The numeric averaged trim (tethered means + wingbeat-mean gravity hold) on the QS model
+    lands on the CasADi averaged root (RNEA tether wrench): an independent check of the
+    residual the UVLM averaged trim uses."""
+    ta = trim(hawkmoth, 2.0, method="averaged", n_steps=40)
+    tn = trim_numeric(hawkmoth, 2.0, "qs", method="averaged", initial=ta, warmup=0, tol=1e-9)
+    assert tn.converged
+    assert tn.frequency_hz == pytest.approx(ta.frequency_hz, rel=1e-6)
+    assert tn.phi_mean_deg == pytest.approx(ta.phi_mean_deg, abs=1e-4)
+    assert tn.alpha_mean_deg == pytest.approx(ta.alpha_mean_deg, abs=1e-4)
