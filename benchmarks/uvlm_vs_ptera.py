@@ -272,8 +272,9 @@ def ptera_core_fraction(lattice) -> float:
     return PTERA_CORE_FRACTION_OF_MEAN_CHORD * MEAN_CHORD / lattice.mean_panel_chord
 
 
-def uvlm_options(core: str, wake_max_age: float | None, lattice):
-    """UVLMOptions with Ptera's core constants (core='ptera') or insectdyn's defaults.
+def uvlm_options(core: str, wake_max_age: float | None, lattice, loads: str = "bernoulli"):
+    """UVLMOptions with Ptera's core constants (core='ptera') or insectdyn's defaults, and the
+    load method ``loads`` ("bernoulli" or "kutta_joukowski", Ptera's leg forces).
 
     'ptera': Scully core profile, initial wake core radius r_c0 = 5.4e-4 m, growth
     rc^2 = r_c0^2 + 4 a_L (nu + a_1 |Gamma|) age with a_L = 1.25643, a_1 = 1e-4; bound rings
@@ -283,7 +284,8 @@ def uvlm_options(core: str, wake_max_age: float | None, lattice):
     """
     from insectdyn.aero.uvlm import UVLMOptions
 
-    kwargs: dict = {"rho": RHO, "nu": NU, "free_wake": True, "wake_max_age": wake_max_age}
+    kwargs: dict = {"rho": RHO, "nu": NU, "free_wake": True, "wake_max_age": wake_max_age,
+                    "load_method": loads}
     if core == "ptera":
         fraction = ptera_core_fraction(lattice)
         # Bound rings keep insectdyn's guard core (not Ptera's r_c0): Ptera's 5.4e-4 m is
@@ -305,6 +307,10 @@ def uvlm_options(core: str, wake_max_age: float | None, lattice):
         # Ptera convects its wake with the same cored kernel (no extra Krasny smoothing).
         if "wake_smoothing_fraction" in UVLMOptions.__dataclass_fields__:
             kwargs["wake_smoothing_fraction"] = 0.0
+        # The leg forces need no leading-edge suction estimate from the first ring, so with
+        # them the bound rings take Ptera's core too: the whole core model is Ptera's.
+        if loads == "kutta_joukowski":
+            kwargs["bound_core_fraction"] = fraction
     return UVLMOptions(**kwargs)
 
 
@@ -340,6 +346,7 @@ def run_insectdyn(
     threads: int | None,
     symmetry: bool = False,
     repeat: int = 3,
+    loads: str = "bernoulli",
 ) -> dict:
     """Warm numba up (timed apart), then time ``repeat`` insectdyn runs of the case; the
     median is reported (the machine is shared: the minimum and all times are kept too).
@@ -363,7 +370,7 @@ def run_insectdyn(
     # Keep rings whose older edge is at most wake_cycles periods old: wake_cycles x
     # steps_per_cycle rows, as Ptera's max_wake_rows (half a step of slack for rounding).
     wake_max_age = None if wake_cycles is None else (wake_cycles * steps_per_cycle + 0.5) * dt_s
-    options = uvlm_options(core, wake_max_age, lattices[0])
+    options = uvlm_options(core, wake_max_age, lattices[0], loads)
     kwargs = {"freestream": tuple(freestream()), "options": options, "symmetry": use_symmetry}
 
     t0 = time.perf_counter()
@@ -390,6 +397,7 @@ def run_insectdyn(
         "code": "insectdyn",
         "case": case.name,
         "core": core,
+        "loads": loads,
         "symmetry": use_symmetry,
         "options": repr(options),
         "core_model_gaps": core_model_gaps() if core == "ptera" else [],
@@ -502,6 +510,7 @@ def summarise(case: Case, args, ptera: dict, runs: list[dict], kin_error: float)
         if args.truncate
         else "free, no truncation",
         "core": args.core,
+        "loads": args.loads,
         "kinematics_max_corner_error_m": kin_error,
         "angular_velocity_max_error_rad_s": check_angular_velocity(case, args.steps_per_cycle),
         "insectdyn_source_sha1": insectdyn_source_digest(),
@@ -533,7 +542,8 @@ def print_table(record: dict) -> None:
     print()
     print(
         f"case {record['case']}: {record['cycles']} cycles x {record['steps_per_cycle']} "
-        f"steps, wake {record['wake']}, insectdyn core = {record['core']}"
+        f"steps, wake {record['wake']}, insectdyn core = {record['core']}, "
+        f"loads = {record['loads']}"
     )
     print(
         "machine shared with other jobs: 1-min load average around the Ptera run "
@@ -633,6 +643,13 @@ def main(argv: list[str] | None = None) -> int:
         help="insectdyn vortex core: Ptera's model, or insectdyn's defaults",
     )
     parser.add_argument(
+        "--loads",
+        choices=("bernoulli", "kutta_joukowski"),
+        default="bernoulli",
+        help="insectdyn load method: unsteady Bernoulli + leading-edge suction (default), or "
+        "Kutta-Joukowski forces on every vortex leg (Ptera's method)",
+    )
+    parser.add_argument(
         "--threads",
         type=int,
         default=None,
@@ -658,12 +675,13 @@ def main(argv: list[str] | None = None) -> int:
     common = (case, args.cycles, args.steps_per_cycle, wake_cycles, args.core)
     # Headline: both wings as lattices, numba's threads.  Then one thread (Ptera's kernels
     # run on one on this machine), then the symmetry image instead of the second lattice.
-    runs = [run_insectdyn(*common, args.threads, repeat=args.repeat)]
+    more = {"repeat": args.repeat, "loads": args.loads}
+    runs = [run_insectdyn(*common, args.threads, **more)]
     if runs[0]["threads"] > 1:
-        runs.append(run_insectdyn(*common, 1, repeat=args.repeat))
+        runs.append(run_insectdyn(*common, 1, **more))
         numba.set_num_threads(runs[0]["threads"])
     if case.pair and not args.no_symmetry_run:
-        runs.append(run_insectdyn(*common, args.threads, symmetry=True, repeat=args.repeat))
+        runs.append(run_insectdyn(*common, args.threads, symmetry=True, **more))
     ptera = run_ptera(case, args.cycles, args.steps_per_cycle, wake_cycles, args.ptera_venv)
     kin_error = check_kinematics(ptera, case)
     record = summarise(case, args, ptera, runs, kin_error)
@@ -673,6 +691,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{case.name}_c{args.cycles}_s{args.steps_per_cycle}_"
             + (f"trunc{wake_cycles}" if wake_cycles else "full")
             + f"_core-{args.core}"
+            + ("_loads-kj" if args.loads == "kutta_joukowski" else "")
         )
         save(record, key)
     return 0

@@ -30,7 +30,9 @@ Time marching (in the inertial frame), one call of :meth:`UVLMSolver.step` per t
    handled by the Woodbury identity; with several lattices or the symmetry image the full
    matrix (own blocks cached, cross and image blocks rebuilt) is factorised each step;
 5. loads from the unsteady Bernoulli equation (K&P eq. 13.37) plus the leading-edge suction
-   (in the wing plane, or rotated normal by the suction analogy), see :func:`_panel_loads`.
+   (in the wing plane, or rotated normal by the suction analogy), see :func:`_panel_loads`;
+   or, with ``load_method="kutta_joukowski"``, the force on every bound vortex leg
+   (:func:`_leg_loads`).
 
 Vortex cores (Squire 1965; Lamb--Oseen): a wake leg of age ``t_a`` has core radius
 ``rc^2 = r0^2 + 4 a_L delta nu t_a`` with ``a_L = 1.25643`` (the Lamb--Oseen radius of maximum
@@ -92,6 +94,7 @@ Pose = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 _SOLVE_RESIDUAL_TOL = 1e-8
 _ROTATION_TOL = 1e-8
 _CORE_PROFILES = ("vatistas2", "scully")
+_LOAD_METHODS = ("bernoulli", "kutta_joukowski")
 
 
 # ============================================================================== options
@@ -134,6 +137,13 @@ class UVLMOptions:
             ``h^2 / sqrt(h^4 + rc^4)``, Vatistas, Kozel & Mih 1991, close to Lamb--Oseen) or
             "scully" (``h^2 / (h^2 + rc^2)``, Vatistas n = 1, the profile of Ptera Software's
             kernel, Nguyen et al. 2016), ``h`` the distance from the vortex line.
+        load_method: "bernoulli" (default): the pressure jump of the unsteady Bernoulli
+            equation (K&P eq. 13.37) plus the leading-edge suction, :func:`_panel_loads`;
+            "kutta_joukowski": the force on every bound vortex leg, ``rho Gamma_leg V x l``,
+            plus the ``dGamma/dt`` term (Simpson, Palacios & Murua 2013; the form of Ptera
+            Software), :func:`_leg_loads`.  Both give the same normal force; the leg form also
+            gives in-plane forces (induced drag, suction, spanwise), see
+            docs/validation/uvlm.md.  Requires ``lev_suction=False``.
     """
 
     rho: float = 1.225
@@ -152,6 +162,7 @@ class UVLMOptions:
     max_shed_ratio: float = 10.0
     max_induced_speed_ratio: float = 1e3
     core_profile: str = "vatistas2"
+    load_method: str = "bernoulli"
 
     def __post_init__(self) -> None:
         def positive(name: str, upper: float = math.inf, allow_equal_upper: bool = True) -> None:
@@ -211,6 +222,17 @@ class UVLMOptions:
         for name in ("free_wake", "lev_suction"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(f"UVLMOptions.{name} must be True or False")
+        if self.load_method not in _LOAD_METHODS:
+            raise ParameterError(
+                f"UVLMOptions.load_method must be one of {_LOAD_METHODS}, got "
+                f"{self.load_method!r}"
+            )
+        if self.load_method == "kutta_joukowski" and self.lev_suction:
+            raise ParameterError(
+                "UVLMOptions.lev_suction must be False with load_method='kutta_joukowski': the "
+                "leg forces already contain the leading-edge suction, in the wing plane, and "
+                "do not isolate it for the suction analogy"
+            )
 
 
 # ============================================================================== results
@@ -678,6 +700,99 @@ def _panel_loads(
     return p_chord + p_rest + p_lev, force, moment
 
 
+def _leg_geometry(s: _Surface) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Midpoints and vectors of the unique bound legs of the current (inertial) rings:
+    spanwise legs (nc+1, ns, 3), row i from vertex (i, j) to (i, j+1), and chordwise legs
+    (nc, ns+1, 3), column j from vertex (i, j) to (i+1, j); row nc is the shedding line."""
+    r = s.rings
+    return (0.5 * (r[:, 1:] + r[:, :-1]), r[:, 1:] - r[:, :-1],
+            0.5 * (r[1:] + r[:-1]), r[1:] - r[:-1])
+
+
+def _leg_points(s: _Surface) -> np.ndarray:
+    """All bound-leg midpoints of :func:`_leg_geometry`, spanwise first, as (m, 3)."""
+    span_mid, _, chord_mid, _ = _leg_geometry(s)
+    return np.concatenate([span_mid.reshape(-1, 3), chord_mid.reshape(-1, 3)])
+
+
+def _leg_loads(
+    s: _Surface, u_legs: np.ndarray, vinf: np.ndarray, dgamma_dt: np.ndarray,
+    options: UVLMOptions,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pressure jump (nc, ns), force (3,), moment about the lattice origin (3,) from the
+    Kutta--Joukowski force on every bound vortex leg (Simpson, Palacios & Murua 2013, AIAA J.
+    51:1775; Ptera Software's ``_calculate_loads``)::
+
+        dF_leg = rho Gamma_leg (V_leg x l_leg),     dF_t = rho (dG_ij/dt) dS_ij n_ij
+
+    ``Gamma_leg`` is the net circulation of a leg shared by two rings (the difference of their
+    circulations; at the trailing edge the first wake row's, i.e. the previous trailing-edge
+    circulation), ``l_leg`` the leg vector and ``V_leg`` the flow velocity relative to the wing
+    at the leg midpoint (freestream + velocity induced by wings and wakes, which is zero on the
+    leg's own line - panel velocity), ``u_legs`` the induced part at :func:`_leg_points`.  Unlike
+    the pressure jump of :func:`_panel_loads` it has in-plane parts: induced drag and the
+    leading-edge suction on the spanwise legs, spanwise forces on the chordwise legs.  Leg forces
+    act at the leg midpoints, the ``dG/dt`` term at the collocation point; each panel's
+    pressure jump is its normal force (half of each shared leg) per area.
+    """
+    rho, g, nc, ns = options.rho, s.gamma, s.nc, s.ns
+    span_mid, span_vec, chord_mid, chord_vec = _leg_geometry(s)
+    # Net leg circulations in the orientation of kernels.pack_sheet_vertices (rings with
+    # sign +1 circulate (i, j) -> (i+1, j) -> (i+1, j+1) -> (i, j+1)).
+    g_span = np.zeros((nc + 1, ns))  # G_i-1,j - G_ij along (i, j) -> (i, j+1)
+    g_span[1:] += g
+    g_span[:-1] -= g
+    if s.n_rows > 0:
+        g_span[-1] -= s.wake_gamma[0]
+    g_chord = np.zeros((nc, ns + 1))  # G_ij - G_i,j-1 along (i, j) -> (i+1, j)
+    g_chord[:, :-1] += g
+    g_chord[:, 1:] -= g
+    mids = np.concatenate([span_mid.reshape(-1, 3), chord_mid.reshape(-1, 3)])
+    vecs = np.concatenate([span_vec.reshape(-1, 3), chord_vec.reshape(-1, 3)])
+    strength = s.sign * np.concatenate([g_span.ravel(), g_chord.ravel()])
+    rel = vinf + u_legs - (s.v + np.cross(s.omega, mids - s.p))
+    f_legs = rho * strength[:, None] * np.cross(rel, vecs)
+    f_t = (rho * dgamma_dt.ravel() * s.area)[:, None] * s.normals
+    force = f_legs.sum(axis=0) + f_t.sum(axis=0)
+    moment = np.cross(mids - s.p, f_legs).sum(axis=0) + np.cross(s.colloc - s.p, f_t).sum(axis=0)
+    k = (nc + 1) * ns
+    fs, fc = f_legs[:k].reshape(nc + 1, ns, 3), f_legs[k:].reshape(nc, ns + 1, 3)
+    panel = 0.5 * (fs[:-1] + fs[1:]) + 0.5 * (fc[:, :-1] + fc[:, 1:])
+    panel[0] += 0.5 * fs[0]  # edge legs belong wholly to their one panel
+    panel[-1] += 0.5 * fs[-1]
+    panel[:, 0] += 0.5 * fc[:, 0]
+    panel[:, -1] += 0.5 * fc[:, -1]
+    normal = np.einsum("ij,ij->i", panel.reshape(-1, 3), s.normals) / s.area
+    return (normal + rho * dgamma_dt.ravel()).reshape(nc, ns), force, moment
+
+
+def _surface_loads(
+    surfaces: Sequence[_Surface], sheets: Sequence[Sheets], vinf: np.ndarray,
+    u_colloc: np.ndarray | None, dgamma_dt: Sequence[np.ndarray], options: UVLMOptions,
+) -> tuple[list, list, list]:
+    """Forces, moments and pressure jumps of every surface by ``options.load_method``;
+    ``sheets`` are the vortex sheets that induce velocity on the wings, ``u_colloc`` their
+    velocity at the collocation points (needed by "bernoulli" only)."""
+    forces, moments, pj = [], [], []
+    if options.load_method == "kutta_joukowski":
+        pts = [_leg_points(s) for s in surfaces]
+        allp = np.concatenate(pts)
+        u = sum(_velocity(allp, sh) for sh in sheets)
+        ends = np.cumsum([0] + [len(p) for p in pts])
+    k = 0
+    for i, s in enumerate(surfaces):
+        if options.load_method == "kutta_joukowski":
+            dp, f, m = _leg_loads(s, u[ends[i] : ends[i + 1]], vinf, dgamma_dt[i], options)
+        else:
+            q = vinf + u_colloc[k : k + s.n] - s.v_colloc
+            dp, f, m = _panel_loads(s, q, dgamma_dt[i], options)
+        k += s.n
+        forces.append(f)
+        moments.append(m)
+        pj.append(dp)
+    return forces, moments, pj
+
+
 # ============================================================================== validation
 def _as_pose(pose, k: int, step: int, t: float) -> Pose:
     where = f"step {step} (t = {t:.6g} s): poses[{k}]"
@@ -823,8 +938,10 @@ class UVLMSolver:
         u_wake = _velocity(colloc, wake_sheets)
         self._solve(vinf, u_wake, n, t)
         bound_sheets = _pack_vertices(self._surf, ("bound",), t, self.options, self.symmetry)
-        u_ind = u_wake + _velocity(colloc, bound_sheets)
-        loads = self._loads(t, dt, vinf, u_ind)
+        u_ind = None  # the leg forces need the velocity at the legs instead
+        if self.options.load_method == "bernoulli":
+            u_ind = u_wake + _velocity(colloc, bound_sheets)
+        loads = self._loads(t, dt, vinf, u_ind, (bound_sheets, wake_sheets))
         # State for the convection of the next step (velocity field at this time level).
         if self.options.free_wake:
             self._soa_convect = _pack_vertices(
@@ -932,17 +1049,12 @@ class UVLMSolver:
         """Influence matrix of all lattices (cached own blocks, rebuilt cross/image blocks)."""
         return _assemble(self._surf, self._offsets, self.symmetry, own_cached=True)
 
-    def _loads(self, t: float, dt: float, vinf: np.ndarray, u_ind: np.ndarray) -> UVLMLoads:
-        forces, moments, pj = [], [], []
-        k = 0
-        for s in self._surf:
-            q = vinf + u_ind[k : k + s.n] - s.v_colloc
-            k += s.n
-            dp, f, m = _panel_loads(s, q, (s.gamma - s.gamma_prev) / dt, self.options)
-            s.pressure_jump = dp
-            forces.append(f)
-            moments.append(m)
-            pj.append(dp.copy())
+    def _loads(self, t: float, dt: float, vinf: np.ndarray, u_ind: np.ndarray | None,
+               sheets: Sequence[Sheets]) -> UVLMLoads:
+        dgdt = [(s.gamma - s.gamma_prev) / dt for s in self._surf]
+        forces, moments, pj = _surface_loads(self._surf, sheets, vinf, u_ind, dgdt, self.options)
+        for s, dp in zip(self._surf, pj, strict=True):
+            s.pressure_jump = dp.copy()
         return _make_loads(t, self._surf, forces, moments, pj)
 
 
@@ -1139,14 +1251,7 @@ def steady_solve(
     bound = _pack_vertices(surf, ("bound",), 0.0, options, symmetry)
     wake = _pack_vertices(surf, ("wake",), 0.0, options, symmetry, core0=surf[0].bound_core_sq)
     u_ind = _velocity(colloc, bound) + _velocity(colloc, wake)
-    forces, moments, pj = [], [], []
-    k = 0
-    for s in surf:
-        q = vinf + u_ind[k : k + s.n] - s.v_colloc
-        k += s.n
-        dp, f, m = _panel_loads(s, q, np.zeros((s.nc, s.ns)), options)
-        forces.append(f)
-        moments.append(m)
-        pj.append(dp)
+    zero = [np.zeros((s.nc, s.ns)) for s in surf]
+    forces, moments, pj = _surface_loads(surf, (bound, wake), vinf, u_ind, zero, options)
     return _make_loads(0.0, surf, forces, moments, pj)
 

@@ -328,10 +328,11 @@ def test_result_json_round_trip():
     json.dumps(cycle_mean(res, 4 * dt).to_dict())
 
 
-def _peer_wing_thrust_lift(nc: int, ns: int, bound_core_m: float | None) -> tuple[float, float]:
-    """Last-cycle thrust and lift (N) of the Ptera peer wing (shared/reference/
+def peer_wing_thrust_lift(nc: int, ns: int, bound_core_m: float | None, cycles: int = 2,
+                          load_method: str = "bernoulli") -> tuple[float, float]:
+    """Last-cycle thrust and lift (N) of one wing of the Ptera peer pair (shared/reference/
     peer-benchmark.md: tapered flat plate, flap 60 deg / pitch 20 deg at 25 Hz, 1.5 m/s at
-    25 deg) as a half model, 2 cycles x 40 steps, Ptera's wake core constants and Scully
+    25 deg) as a half model, ``cycles`` x 40 steps, Ptera's wake core constants and Scully
     profile; ``bound_core_m`` the bound-ring core radius (None: insectdyn's guard)."""
     lat = Lattice.from_planform(np.array([0.0, 0.05]), np.array([0.0, -0.004]),
                                 np.array([-0.022, -0.018]), nc, ns, spacing="uniform")
@@ -339,7 +340,8 @@ def _peer_wing_thrust_lift(nc: int, ns: int, bound_core_m: float | None) -> tupl
     fraction = 5.4e-4 / cp
     kw = {} if bound_core_m is None else {"bound_core_fraction": bound_core_m / cp}
     opts = UVLMOptions(wake_core_fraction=fraction, lamb_oseen_a=1.25643, squire_a1=1e-4,
-                       wake_smoothing_fraction=0.0, core_profile="scully", **kw)
+                       wake_smoothing_fraction=0.0, core_profile="scully",
+                       load_method=load_method, **kw)
     w = 2 * np.pi * 25.0
     a_phi, a_theta = np.radians(60.0), np.radians(20.0)
 
@@ -353,7 +355,8 @@ def _peer_wing_thrust_lift(nc: int, ns: int, bound_core_m: float | None) -> tupl
 
     a = np.radians(25.0)
     vinf = 1.5 * np.array([-np.cos(a), 0.0, np.sin(a)])
-    res = run_prescribed([lat], motion, 1e-3, 80, freestream=vinf, options=opts, symmetry=True)
+    res = run_prescribed([lat], motion, 1e-3, 40 * cycles, freestream=vinf, options=opts,
+                         symmetry=True)
     f = res.force[-40:, 0].mean(axis=0)
     return (f[0] * np.cos(a) - f[2] * np.sin(a), f[0] * np.sin(a) + f[2] * np.cos(a))
 
@@ -365,9 +368,9 @@ def test_peer_wing_thrust_converges_with_guard_bound_cores():
     Software: -1.0 / -1.3 %; measured here -1.1 / -1.5 %); Ptera's absolute bound core
     (5.4e-4 m = 0.24 -> 0.36 panel chords) inflates the first ring's circulation and the
     suction estimate grows (measured +18 % thrust)."""
-    t8, l8 = _peer_wing_thrust_lift(8, 12, None)
-    t12, l12 = _peer_wing_thrust_lift(12, 18, None)
+    t8, l8 = peer_wing_thrust_lift(8, 12, None)
+    t12, l12 = peer_wing_thrust_lift(12, 18, None)
     assert abs(t12 / t8 - 1) < 0.02 and abs(l12 / l8 - 1) < 0.02
-    t8c, _ = _peer_wing_thrust_lift(8, 12, 5.4e-4)
-    t12c, _ = _peer_wing_thrust_lift(12, 18, 5.4e-4)
+    t8c, _ = peer_wing_thrust_lift(8, 12, 5.4e-4)
+    t12c, _ = peer_wing_thrust_lift(12, 18, 5.4e-4)
     assert t12c / t8c - 1 > 0.04
