@@ -144,6 +144,14 @@ class UVLMOptions:
             Software), :func:`_leg_loads`.  Both give the same normal force; the leg form also
             gives in-plane forces (induced drag, suction, spanwise), see
             docs/validation/uvlm.md.  Requires ``lev_suction=False``.
+        cross_core_fraction: core radius floor / mean panel chord (of the inducing lattice)
+            for everything a lattice sees of *other* lattices and of the mirror images (their
+            bound rings and wakes, first wake row included), in [0, 2]; 0 (default): seen like
+            its own.  For wings whose kinematics make them pass through each other or through
+            the symmetry plane (the hawkmoth's root lobe at the dorsal reversal), which the
+            lattice cannot represent: without it the circulation spikes when a collocation
+            point meets an image leg (docs/validation/uvlm.md, sec. 7).  Not for wings whose
+            root lies on the symmetry plane: there the image root leg must cancel the own one.
     """
 
     rho: float = 1.225
@@ -163,6 +171,7 @@ class UVLMOptions:
     max_induced_speed_ratio: float = 1e3
     core_profile: str = "vatistas2"
     load_method: str = "bernoulli"
+    cross_core_fraction: float = 0.0
 
     def __post_init__(self) -> None:
         def positive(name: str, upper: float = math.inf, allow_equal_upper: bool = True) -> None:
@@ -194,6 +203,9 @@ class UVLMOptions:
             raise ParameterError(
                 f"UVLMOptions.shed_offset_fraction must be in [0, 1], got {v!r}"
             )
+        v = self.cross_core_fraction
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= 2.0):
+            raise ParameterError(f"UVLMOptions.cross_core_fraction must be in [0, 2], got {v!r}")
         v = self.squire_a1
         if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= 1e-2):
             raise ParameterError(f"UVLMOptions.squire_a1 must be in [0, 0.01], got {v!r}")
@@ -419,6 +431,7 @@ class _Surface:
         cp = lat.mean_panel_chord
         self.core0_sq = (options.wake_core_fraction * cp) ** 2
         self.bound_core_sq = (options.bound_core_fraction * cp) ** 2
+        self.cross_core_sq = max((options.cross_core_fraction * cp) ** 2, self.bound_core_sq)
         self.panel_chord = cp
         self.smooth_sq = (options.wake_smoothing_fraction * lat.area / lat.span_length) ** 2
         # Own influence matrix in local coordinates (invariant under rigid motion).
@@ -571,21 +584,23 @@ Sheets = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]
 
 def _pack_vertices(surfaces: Sequence[_Surface], kinds: Sequence[str], t: float,
                    options: UVLMOptions, symmetry: bool, convect: bool = False,
-                   core0: float | None = None) -> Sheets:
+                   core0: float | None = None, target: int | None = None) -> Sheets:
     """Vertex blocks of the bound sheets and/or wakes (``kinds`` from "bound", "wake") of all
     surfaces, plus their mirror images: the same legs, strengths and cores as :func:`_pack`
     (``convect``: cores for evaluation at wake vertices, floored by Krasny's smoothing;
-    ``core0`` overrides the wake's initial core), evaluated per vertex."""
+    ``core0`` overrides the wake's initial core), evaluated per vertex.  ``target``: the index
+    of the surface whose points will see the sheets; every other surface and every image gets
+    its cross core (``UVLMOptions.cross_core_fraction``) as a floor."""
     growth = 4.0 * options.lamb_oseen_a * options.nu
     squire = options.squire_a1 / options.nu
     scully = options.core_profile == "scully"
     items = []
     for kind in kinds:
-        for s in surfaces:
+        for idx, s in enumerate(surfaces):
             rows = s.nc if kind == "bound" else s.n_rows
             if rows > 0:
-                items.append((kind, s, rows))
-    nv = sum(kernels.sheet_vertex_count(rows, s.ns) for _, s, rows in items)
+                items.append((kind, idx, s, rows))
+    nv = sum(kernels.sheet_vertex_count(rows, s.ns) for _, _, s, rows in items)
     nv *= 2 if symmetry else 1
     verts = np.empty((3, nv))
     span = np.empty((kernels.LEG_ROWS, nv))
@@ -594,11 +609,13 @@ def _pack_vertices(surfaces: Sequence[_Surface], kinds: Sequence[str], t: float,
     v0 = 0
     b = 0
     for mirror in (False, True) if symmetry else (False,):
-        for kind, s, rows in items:
+        for kind, idx, s, rows in items:
             # Cores: at collocation points the bound legs and the coincident first wake row use
             # the (negligible) bound core; at wake vertices both use the wake's initial core.
             first = s.core0_sq if convect else s.bound_core_sq
             floor = s.smooth_sq if convect else 0.0
+            if target is not None and (mirror or idx != target):
+                first, floor = max(first, s.cross_core_sq), max(floor, s.cross_core_sq)
             if kind == "bound":
                 v1 = kernels.pack_sheet_vertices(
                     s.rings, s.gamma, s.sign, np.zeros(s.nc + 1), first, 0.0, 0.0, first,
@@ -621,6 +638,25 @@ def _velocity(points: np.ndarray, sheets: Sheets) -> np.ndarray:
     if verts.shape[1] == 0 or points.shape[0] == 0:
         return np.zeros((points.shape[0], 3))
     return kernels.sheet_velocity(points, verts, span, chord, blocks, scully)
+
+
+def _wing_sheets(surfaces: Sequence[_Surface], kinds: Sequence[str], t: float,
+                 options: UVLMOptions, symmetry: bool, core0: float | None = None,
+                 ) -> list[Sheets]:
+    """The sheets as seen from the points of each surface (:func:`_pack_vertices` with that
+    surface as ``target``); one shared pack when there is no cross core."""
+    if options.cross_core_fraction == 0.0:
+        return [_pack_vertices(surfaces, kinds, t, options, symmetry, core0=core0)] * len(surfaces)
+    return [_pack_vertices(surfaces, kinds, t, options, symmetry, core0=core0, target=i)
+            for i in range(len(surfaces))]
+
+
+def _induced(points: Sequence[np.ndarray], sheets: Sequence[Sheets]) -> np.ndarray:
+    """Velocity induced at each surface's ``points`` by its ``sheets`` (:func:`_wing_sheets`),
+    concatenated; one kernel call when all surfaces see the same sheets."""
+    if all(sh is sheets[0] for sh in sheets):
+        return _velocity(np.concatenate(points), sheets[0])
+    return np.concatenate([_velocity(p, sh) for p, sh in zip(points, sheets, strict=True)])
 
 
 
@@ -767,17 +803,17 @@ def _leg_loads(
 
 
 def _surface_loads(
-    surfaces: Sequence[_Surface], sheets: Sequence[Sheets], vinf: np.ndarray,
+    surfaces: Sequence[_Surface], sheets: Sequence[Sequence[Sheets]], vinf: np.ndarray,
     u_colloc: np.ndarray | None, dgamma_dt: Sequence[np.ndarray], options: UVLMOptions,
 ) -> tuple[list, list, list]:
     """Forces, moments and pressure jumps of every surface by ``options.load_method``;
-    ``sheets`` are the vortex sheets that induce velocity on the wings, ``u_colloc`` their
-    velocity at the collocation points (needed by "bernoulli" only)."""
+    ``sheets`` the vortex sheets that induce velocity on the wings (each as per-surface
+    :func:`_wing_sheets`), ``u_colloc`` their velocity at the collocation points (needed by
+    "bernoulli" only)."""
     forces, moments, pj = [], [], []
     if options.load_method == "kutta_joukowski":
         pts = [_leg_points(s) for s in surfaces]
-        allp = np.concatenate(pts)
-        u = sum(_velocity(allp, sh) for sh in sheets)
+        u = sum(_induced(pts, sh) for sh in sheets)
         ends = np.cumsum([0] + [len(p) for p in pts])
     k = 0
     for i, s in enumerate(surfaces):
@@ -933,14 +969,14 @@ class UVLMSolver:
             s.place(pose, f_shed * (vinf - s.te_velocity(pose)) * dt)
             s.shed(t)
             s.truncate(t, self.options.wake_max_age)
-        wake_sheets = _pack_vertices(self._surf, ("wake",), t, self.options, self.symmetry)
-        colloc = np.concatenate([s.colloc for s in self._surf])
-        u_wake = _velocity(colloc, wake_sheets)
+        wake_sheets = _wing_sheets(self._surf, ("wake",), t, self.options, self.symmetry)
+        colloc = [s.colloc for s in self._surf]
+        u_wake = _induced(colloc, wake_sheets)
         self._solve(vinf, u_wake, n, t)
-        bound_sheets = _pack_vertices(self._surf, ("bound",), t, self.options, self.symmetry)
+        bound_sheets = _wing_sheets(self._surf, ("bound",), t, self.options, self.symmetry)
         u_ind = None  # the leg forces need the velocity at the legs instead
         if self.options.load_method == "bernoulli":
-            u_ind = u_wake + _velocity(colloc, bound_sheets)
+            u_ind = u_wake + _induced(colloc, bound_sheets)
         loads = self._loads(t, dt, vinf, u_ind, (bound_sheets, wake_sheets))
         # State for the convection of the next step (velocity field at this time level).
         if self.options.free_wake:
@@ -1050,7 +1086,7 @@ class UVLMSolver:
         return _assemble(self._surf, self._offsets, self.symmetry, own_cached=True)
 
     def _loads(self, t: float, dt: float, vinf: np.ndarray, u_ind: np.ndarray | None,
-               sheets: Sequence[Sheets]) -> UVLMLoads:
+               sheets: Sequence[Sequence[Sheets]]) -> UVLMLoads:
         dgdt = [(s.gamma - s.gamma_prev) / dt for s in self._surf]
         forces, moments, pj = _surface_loads(self._surf, sheets, vinf, u_ind, dgdt, self.options)
         for s, dp in zip(self._surf, pj, strict=True):
@@ -1081,13 +1117,13 @@ def _assemble(surfaces: Sequence[_Surface], offsets: np.ndarray, symmetry: bool,
             if i == j and own_cached:
                 a[ri, rj] = si.own_matrix()
             else:
+                core = sj.bound_core_sq if i == j else sj.cross_core_sq
                 a[ri, rj] = kernels.ring_influence_matrix(
-                    si.colloc, si.normals, sj.rings, sj.sign, sj.bound_core_sq, False,
-                    sj.scully,
+                    si.colloc, si.normals, sj.rings, sj.sign, core, False, sj.scully,
                 )
             if symmetry:
                 a[ri, rj] += kernels.ring_influence_matrix(
-                    si.colloc, si.normals, sj.rings, sj.sign, sj.bound_core_sq, True,
+                    si.colloc, si.normals, sj.rings, sj.sign, sj.cross_core_sq, True,
                     sj.scully,
                 )
     return a
@@ -1231,14 +1267,16 @@ def steady_solve(
             np.stack([s.rings[-1], s.rings[-1] + wake_length * direction])
         )
     # Wake ring j carries the circulation of trailing-edge ring j: add its influence to column j.
-    colloc = np.concatenate([s.colloc for s in surf])
     normals = np.concatenate([s.normals for s in surf])
     for j, s in enumerate(surf):
         cols = offsets[j] + (s.nc - 1) * s.ns + np.arange(s.ns)
         for mirror in (False, True) if symmetry else (False,):
-            a[:, cols] += kernels.ring_influence_matrix(
-                colloc, normals, s.wake_verts, s.sign, s.bound_core_sq, mirror, s.scully
-            )
+            for i, si in enumerate(surf):
+                rows = slice(offsets[i], offsets[i + 1])
+                core = s.bound_core_sq if (i == j and not mirror) else s.cross_core_sq
+                a[rows, cols] += kernels.ring_influence_matrix(
+                    si.colloc, si.normals, s.wake_verts, s.sign, core, mirror, s.scully
+                )
     b = -(normals @ vinf)
     gam, res = kernels.solve_dense(a, b)
     if not (np.all(np.isfinite(gam)) and res <= _SOLVE_RESIDUAL_TOL):
@@ -1248,9 +1286,10 @@ def steady_solve(
         s.wake_gamma = np.ascontiguousarray(s.gamma[-1:].copy())
         s.wake_birth = np.zeros(2)
         s.n_rows = 1
-    bound = _pack_vertices(surf, ("bound",), 0.0, options, symmetry)
-    wake = _pack_vertices(surf, ("wake",), 0.0, options, symmetry, core0=surf[0].bound_core_sq)
-    u_ind = _velocity(colloc, bound) + _velocity(colloc, wake)
+    bound = _wing_sheets(surf, ("bound",), 0.0, options, symmetry)
+    wake = _wing_sheets(surf, ("wake",), 0.0, options, symmetry, core0=surf[0].bound_core_sq)
+    points = [s.colloc for s in surf]
+    u_ind = _induced(points, bound) + _induced(points, wake)
     zero = [np.zeros((s.nc, s.ns)) for s in surf]
     forces, moments, pj = _surface_loads(surf, (bound, wake), vinf, u_ind, zero, options)
     return _make_loads(0.0, surf, forces, moments, pj)

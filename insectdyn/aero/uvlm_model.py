@@ -41,7 +41,8 @@ class UVLMAero(AeroModel):
     Args:
         nc, ns: chordwise and spanwise panels per wing.
         options: :class:`UVLMOptions` (default: the extended UVLM of the paper, i.e. with the
-            leading-edge suction analogy, ρ from the parameter file).
+            leading-edge suction analogy, ρ from the parameter file, and a cross core of one
+            panel chord between a wing and its image or the other wing, see :meth:`bind`).
         half_model: left wing plus its mirror image (symmetric flight only).
         record_frames: keep per-step panels, pressure jumps and wake segments (for the viewer).
     """
@@ -77,8 +78,16 @@ class UVLMAero(AeroModel):
         self.left = Lattice.from_planform(pf.y[keep], pf.x_le[keep], pf.x_te[keep], self.nc,
                                           self.ns)
         self.lattices = [self.left] if self.half_model else [self.left, self.left.mirrored()]
-        # the paper's extended UVLM: leading-edge suction turned normal (Polhamus analogy)
-        opts = self._options or UVLMOptions(lev_suction=True)
+        # the paper's extended UVLM: leading-edge suction turned normal (Polhamus analogy).
+        # assumed: cross_core_fraction 1.0. The rigid wing's root lobe passes through the
+        # symmetry plane (through the body and the other wing) around the dorsal reversal,
+        # by up to 5.3 mm at the 2 m/s UVLM trim. The lattice cannot represent
+        # interpenetrating wings: seen without a core, the image made the circulation spike
+        # and the wingbeat means jump between step sizes (-17 % lift, -38 % thrust at 60
+        # steps per wingbeat against 40 and 80); with a core of 0.5 panel chords they still
+        # jumped at 4 m/s and 160 steps; with 1.0 they converge smoothly in the step at 2 and
+        # 4 m/s (docs/validation/uvlm.md, sec. 7).
+        opts = self._options or UVLMOptions(lev_suction=True, cross_core_fraction=1.0)
         if self._options is None:
             opts = replace(opts, rho=model.params.air_density)
         self.options = opts

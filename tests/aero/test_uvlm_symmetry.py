@@ -101,3 +101,26 @@ def test_symmetry_requires_a_symmetric_freestream():
     solver = UVLMSolver([small_wing()], symmetry=True)
     with pytest.raises(ParameterError, match=r"freestream\[1\]"):
         solver.step(0.0, [hover_pose(0.0)], 1e-3, freestream=np.array([0.0, 0.5, 0.0]))
+
+
+def test_cross_core_keeps_half_model_equal_to_explicit_pair():
+    """The cross core (UVLMOptions.cross_core_fraction) treats the image like the other wing
+    of an explicit pair, so the two set-ups stay equal; the wing of hover_pose crosses the
+    symmetry plane at the reversals (by 2.6 mm), where the core changes the loads."""
+    lat = small_wing()
+    dt = 1.0 / (26.0 * 16)
+    n = 24
+    opts = UVLMOptions(cross_core_fraction=1.0)
+    half = run_prescribed([lat], lambda t: [hover_pose(t)], dt, n, symmetry=True, options=opts)
+    pair = run_prescribed([lat, lat.mirrored()],
+                          lambda t: [hover_pose(t), mirror_pose(hover_pose(t))], dt, n,
+                          options=opts)
+    scale = np.abs(pair.force[:, 0]).max()
+    assert np.abs(half.force[:, 0] - pair.force[:, 0]).max() < 1e-9 * scale
+    plain = run_prescribed([lat], lambda t: [hover_pose(t)], dt, n, symmetry=True)
+    assert np.abs(plain.force[:, 0] - half.force[:, 0]).max() > 1e-4 * scale
+
+
+def test_cross_core_is_checked():
+    with pytest.raises(ParameterError, match="cross_core_fraction"):
+        UVLMOptions(cross_core_fraction=-0.1)

@@ -96,3 +96,32 @@ def test_numeric_averaged_trim_reproduces_casadi_averaged(hawkmoth):
     assert tn.frequency_hz == pytest.approx(ta.frequency_hz, rel=1e-6)
     assert tn.phi_mean_deg == pytest.approx(ta.phi_mean_deg, abs=1e-4)
     assert tn.alpha_mean_deg == pytest.approx(ta.alpha_mean_deg, abs=1e-4)
+
+
+@pytest.mark.validation
+def test_wingbeat_means_converge_in_the_step_with_the_cross_core(hawkmoth):
+    """At 4 m/s the wing's root lobe passes through the symmetry plane (2.5 mm) at the dorsal
+    reversal. Seen without a core the image makes the tethered wingbeat means jump between
+    step sizes (measured thrust-axis X/mg 0.543, 0.473, 0.522 at 20, 40, 80 steps); with the
+    default cross core (one panel chord) they change monotonically, by shrinking amounts
+    (X/mg 0.4886, 0.4834, 0.4838; Z/mg 1.661, 1.624, 1.600)."""
+    from insectdyn.aero.uvlm import UVLMOptions
+
+    kin = trim(hawkmoth, 4.0, n_steps=40).kinematics
+    mg = hawkmoth.mass * hawkmoth.params.gravity
+
+    def means(options=None):
+        out = []
+        for n in (20, 40, 80):
+            aero = UVLMAero(options=options).bind(hawkmoth)
+            w = tethered_average(hawkmoth, kin, aero, np.array([4.0, 0.0]), 0.0,
+                                 -kin.body_angle, n, 2)
+            out.append(w[[0, 2]] / mg)
+        return np.array(out)
+
+    x, z = means().T
+    assert z[0] > z[1] > z[2] and abs(z[2] - z[1]) < abs(z[1] - z[0])
+    assert abs(x[2] - x[1]) < 0.01 and abs(x[1] - x[0]) < 0.01
+    bare = UVLMOptions(lev_suction=True, rho=hawkmoth.params.air_density)
+    xb, _ = means(bare).T
+    assert (xb[1] - xb[0]) * (xb[2] - xb[1]) < 0 and abs(xb[2] - xb[1]) > 0.03
