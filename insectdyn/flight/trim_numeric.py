@@ -1,9 +1,10 @@
 """Trim and Floquet analysis for aerodynamic models without a CasADi form (the UVLM).
 
 The equations are those of :mod:`insectdyn.flight.trim` (same unknowns, same scaled residuals),
-evaluated by simulation with the numpy/Pinocchio path and solved by Levenberg–Marquardt with
-forward-difference Jacobians (:func:`levenberg_marquardt`); ``iterations`` counts residual
-evaluations. The wake is carried from wingbeat to wingbeat:
+evaluated by simulation with the numpy/Pinocchio path and solved by Newton–Broyden (averaged,
+finished by LM where Newton stalls) and Levenberg–Marquardt with forward-difference Jacobians
+(:func:`levenberg_marquardt`; periodic); ``iterations`` counts Newton iterations plus LM
+residual evaluations. The wake is carried from wingbeat to wingbeat:
 
 - ``"averaged"``: the tethered wingbeat mean of the last of ``1 + warmup`` wingbeats;
 - ``"periodic"``: free flight for ``warmup`` wingbeats from the unknown state, then the residual
@@ -115,13 +116,14 @@ def newton_broyden(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
     not to be believed) and backtracking; returns the best iterate, its residual and the
     number of iterations."""
     z, r = np.array(z0, float), residual(z0)
-    J = None
+    J, fresh = None, False
     for it in range(1, max_iter + 1):
         if np.max(np.abs(r)) <= tol:
             return z, r, it - 1
         if J is None:
             J = np.column_stack([(residual(z + e) - r) / h for e, h in
                                  zip(np.diag(steps), steps, strict=True)])
+            fresh = True
         dz = np.linalg.lstsq(J, -r, rcond=None)[0]
         if max_step is not None:
             dz = dz / max(1.0, float(np.max(np.abs(dz) / max_step)))
@@ -138,12 +140,13 @@ def newton_broyden(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
                 break
             lam /= 2
         if not improved:
-            if J is not None and it > 1:
+            if not fresh:
                 J = None  # the Broyden Jacobian went stale: difference afresh
                 continue
-            return z, r, it
+            return z, r, it  # a fresh Jacobian gives no descent either: stalled
         s, y = z_new - z, r_new - r
         J = J + np.outer(y - J @ s, s) / (s @ s) if broyden else None
+        fresh = False
         z, r = z_new, r_new
     return z, r, max_iter
 
@@ -156,12 +159,18 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
 
     Used for the periodic orbit: with the UVLM the wingbeat map is far from linear over a
     Newton step from the averaged trim (a damped Newton with Broyden updates stalled at residual
-    0.03), where LM's trust region converged to 2e-15 in 11 evaluations. (The averaged trim,
-    three unknowns, converges faster with :func:`newton_broyden`.) A step that breaks the UVLM's
-    shedding rule counts as a large residual, so the trust region shrinks. Returns the iterate,
-    its residual and the number of residual evaluations."""
+    0.03), where LM's trust region converged to 2e-15 in 11 evaluations; and to finish an
+    averaged trim where Newton stalls (at 4 m/s, with the UVLM before its wing–image cross
+    core, the averaged Jacobian had condition 1e4 and Newton's coarser difference steps gave
+    no descent direction at residual 6e-4, where LM reached 2e-14 in 14 steps). A step that
+    breaks the UVLM's shedding rule counts as a large residual, so the trust region shrinks.
+    ``max_evaluations`` bounds the LM steps (each Jacobian costs ``len(z0)`` more
+    evaluations). Returns the iterate, its residual and the number of residual evaluations,
+    Jacobian columns included."""
+    count = [0]
 
     def safe(z: np.ndarray) -> np.ndarray:
+        count[0] += 1
         try:
             return residual(z)
         except ParameterError:
@@ -170,7 +179,7 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
     sol = least_squares(safe, z0, x_scale=scale, diff_step=1e-6, method="lm",
                         xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_evaluations)
     r = residual(sol.x) if np.max(np.abs(sol.fun)) < 10.0 else sol.fun
-    return sol.x, np.asarray(r), int(sol.nfev)
+    return sol.x, np.asarray(r), count[0] + 1
 
 
 def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
@@ -178,7 +187,11 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
                  n_steps: int = 40, warmup: int = 1, tol: float = 1e-7,
                  max_evaluations: int = 60) -> TrimResult:
     """Trim with any aerodynamic model (module docstring); ``initial`` (default: the CasADi
-    quasi-steady periodic trim) gives the starting point and the kinematics shape."""
+    quasi-steady periodic trim) gives the starting point and the kinematics shape.
+
+    The averaged trim is Newton–Broyden, finished by Levenberg–Marquardt where Newton stalls;
+    the periodic orbit is LM from the averaged trim. ``max_evaluations`` bounds the LM steps
+    of each solve."""
     from insectdyn.flight.trim import trim
 
     speed = check_speed(speed)
@@ -199,6 +212,9 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
     scale_p = np.array([0.05 * p0[0], 0.1, 0.1])
     z, r, it = newton_broyden(res, p0, np.array([1e-4 * p0[0], 1e-5, 1e-5]), tol, 30,
                               max_step=np.array([0.1 * p0[0], 0.1, 0.1]))
+    if not np.max(np.abs(r)) <= tol:  # Newton stalled (ill-conditioned): finish with LM
+        z, r, it_lm = levenberg_marquardt(res, z, scale_p, tol, max_evaluations)
+        it += it_lm
     p, x0 = z, BodyState.longitudinal(speed, 0.0, 0.0, kin0.body_angle)
     if method == "periodic":  # from the averaged trim, with the initial trim's body state
         res = _periodic_residual(model, kin0, aero_model, speed, U, n_steps, warmup)

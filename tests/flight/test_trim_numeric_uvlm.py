@@ -1,0 +1,59 @@
+"""Solvers of the simulated-wingbeat trim (insectdyn.flight.trim_numeric): stall handling of
+Newton–Broyden, Levenberg–Marquardt bookkeeping, and (slow) UVLM trims that did not converge
+while the wing's root lobe met its mirror image unregularised."""
+
+import numpy as np
+import pytest
+
+from insectdyn.flight import trim
+from insectdyn.flight.trim_numeric import levenberg_marquardt, newton_broyden
+
+
+class _Counted:
+    def __init__(self, f):
+        self.f, self.n = f, 0
+
+    def __call__(self, z):
+        self.n += 1
+        return self.f(np.asarray(z, float))
+
+
+def test_newton_broyden_stops_when_a_fresh_jacobian_gives_no_descent():
+    """r = (z₀² + 1, z₁) has no root; at z = 0 the fresh difference Jacobian gives no descent.
+    Newton must return the best iterate after one Jacobian and one failed line search (1 + 2
+    + 6 evaluations), not re-difference at the same point until max_iter (the loop seen with
+    the UVLM at 4 m/s: the same 9 points evaluated 25 times)."""
+    res = _Counted(lambda z: np.array([z[0] ** 2 + 1.0, z[1]]))
+    z, r, _ = newton_broyden(res, np.zeros(2), np.full(2, 1e-6), 1e-10, 30,
+                             max_step=np.array([0.1, 0.1]))
+    assert np.allclose(z, 0.0) and r[0] == pytest.approx(1.0)
+    assert res.n <= 1 + 2 + 6
+
+
+def test_levenberg_marquardt_solves_ill_conditioned_system_and_counts_all_evaluations():
+    """A nonlinear 3×3 system with the conditioning of the UVLM averaged trim at 4 m/s
+    (singular values 160, 120, 0.02): LM reaches the root to 1e-12, and the returned count is
+    every call of the residual (Jacobian columns included)."""
+    A = np.array([[-0.128, 75.4, 91.9], [-0.123, 41.5, 74.8], [0.0152, 132.6, -51.0]])
+    root = np.array([21.9, -0.78, 1.14])
+
+    def f(z):
+        d = z - root
+        return A @ d + 0.5 * np.array([d[1] ** 2, d[0] * d[2], d[2] ** 2])
+
+    res = _Counted(f)
+    z0 = root + np.array([0.5, 0.01, -0.01])
+    z, r, n = levenberg_marquardt(res, z0, np.array([1.0, 0.1, 0.1]), 1e-12, 50)
+    assert np.max(np.abs(r)) <= 1e-12
+    assert np.allclose(z, root, atol=1e-8)
+    assert n == res.n
+
+
+@pytest.mark.slow
+def test_uvlm_periodic_trim_converges_at_1_m_s(hawkmoth):
+    """1 m/s, where LM stalled at residual 1e-2 while the wing's root lobe passed through its
+    mirror image (no wing–image core): the periodic orbit is now found to the default
+    tolerance 1e-7 (seen: 1e-15 in 76 evaluations, ~25 s)."""
+    tr = trim(hawkmoth, 1.0, aero="uvlm", n_steps=40)
+    assert tr.method == "periodic" and tr.converged
+    assert max(abs(x) for x in tr.residual_vector) <= 1e-7
