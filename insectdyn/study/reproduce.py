@@ -240,16 +240,20 @@ def _write_table1(rows: list[dict[str, Any]], out: Path, wing: str) -> None:
 
 def _write_table2(results: list[dict[str, Any]], out: Path, wing: str) -> dict[str, Any]:
     """Eigenvectors at 4 m/s (δΘ = 1), ours beside the paper's."""
-    r4 = next((r for r in results if r["speed"] == 4.0 and "stability" in r), None)
+    r4 = next((r for r in results if r["speed"] == 4.0), None)
     if r4 is None:
         return {}
-    ours = [(m["name"], m["eigenvalue"], m["eigenvector"]) for m in r4["stability"]["modes"]]
+    ours = [(m["name"], m["eigenvalue"], m["eigenvector"])
+            for m in r4.get("stability", {}).get("modes", [])]
     paper = paper_table2_eigenvalues(with_body=False)
     lines = ["# Table 2 — eigenvectors at 4.0 m/s (δΘ = 1)", "",
              f"Ours ({wing} wings, no body) beside the paper's Table 2 without body "
              "aerodynamics. The paper's columns are read by their δq⁺ = λ⁺ row "
-             "(see insectdyn.flight.modes.PAPER_TABLE2).", "",
-             "| mode (ours) | λ⁺ | δu⁺ | δw⁺ | δq⁺ | δΘ |", "|---|---|---|---|---|---|"]
+             "(see insectdyn.flight.modes.PAPER_TABLE2).", ""]
+    if ours:
+        lines += ["| mode (ours) | λ⁺ | δu⁺ | δw⁺ | δq⁺ | δΘ |", "|---|---|---|---|---|---|"]
+    else:
+        lines.append(f"Ours: none, no trimmed flight at 4.0 m/s ({r4.get('error', 'no trim')}).")
 
     def c(z) -> str:
         z = complex(*z) if isinstance(z, list | tuple) else complex(z)

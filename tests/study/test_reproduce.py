@@ -56,3 +56,15 @@ def test_reproduce_uvlm_one_speed(tmp_path):
     assert data["rows"][0]["converged"]
     assert "stability" in data["tasks"][0]
     assert (root / "uvlm" / "fig2_wake_pressure.png").is_file()
+
+
+def test_table2_says_why_there_is_no_4_m_s_column(tmp_path):
+    """Without a trim at 4 m/s Table 2 keeps the paper's columns and names the failure."""
+    from insectdyn.study.reproduce import _write_table2
+
+    failed = [{"speed": 4.0, "error": "periodic trim did not converge (residual 0.0016)"}]
+    out = _write_table2(failed, tmp_path, "UVLM")
+    text = (tmp_path / "table2.md").read_text()
+    assert "no trimmed flight at 4.0 m/s (periodic trim did not converge" in text
+    assert "| mode (paper) |" in text and "| mode (ours) |" not in text
+    assert out["ours"] == []
