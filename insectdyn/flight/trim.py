@@ -33,7 +33,7 @@ import numpy as np
 from insectdyn.aero.base import AeroModel, resolve_aero
 from insectdyn.aero.quasi_steady import QuasiSteady
 from insectdyn.dynamics.state import BodyState
-from insectdyn.errors import ParameterError
+from insectdyn.errors import ConvergenceError, ParameterError
 from insectdyn.flight.symbolic import WingbeatMap, build_wingbeat_map
 from insectdyn.kinematics.presets import kinematics_preset
 from insectdyn.kinematics.wing import WingKinematics
@@ -158,9 +158,11 @@ def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
 
     ``kinematics`` (default: the preset at ``speed``) fixes everything but f, φ̄, ᾱ, which are
     also the starting guess. A trim that does not converge returns ``converged=False`` with its
-    residual (the maximum scaled equation error). ``n_steps`` time steps per wingbeat (default
-    80 for the quasi-steady model, 40 for the UVLM, whose results change < 1 % from 20 to 160
-    steps, docs/validation/uvlm.md). A model without a CasADi form (``"uvlm"``) is
+    residual (the maximum scaled equation error); one that diverges out of the physical range
+    (f <= 0 or not finite) raises :class:`ConvergenceError` with its last iterate.
+    ``n_steps``: time steps per wingbeat (default 80 for the quasi-steady model, 40 for the
+    UVLM, whose wingbeat-mean lift at 40 steps is ~2 % above its 120-step value, converging
+    at first order, docs/validation/uvlm.md sec. 7). A model without a CasADi form (``"uvlm"``) is
     trimmed by :func:`insectdyn.flight.trim_numeric.trim_numeric` from this quasi-steady trim.
     """
     speed = check_speed(speed)
@@ -189,6 +191,12 @@ def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
         p = z[:3]
         x0 = BodyState.planar(*z[3:])
     residual = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else float("inf")
+    if not (np.all(np.isfinite(p)) and p[0] > 0):
+        raise ConvergenceError(
+            f"trim at {speed:g} m/s ({method}, {qs.name}) diverged: f = {p[0]:.3g} Hz, "
+            f"phi_mean = {math.degrees(p[1]):.3g} deg, alpha_mean = {math.degrees(p[2]):.3g} "
+            f"deg after {iterations} iterations (residual {residual:.3g}); no kinematics there"
+        )
     trimmed = kin.with_trim(frequency_hz=float(p[0]), phi_mean_deg=math.degrees(p[1]),
                             alpha_mean_deg=math.degrees(p[2]))
     return TrimResult(

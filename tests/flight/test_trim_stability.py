@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from insectdyn.errors import ParameterError
+from insectdyn.errors import ConvergenceError, ParameterError
 from insectdyn.flight import floquet, simulate, stability, trim
 from insectdyn.flight.trim import TrimResult
 
@@ -87,3 +87,18 @@ def test_non_converging_trim_reports_residual(hawkmoth):
     tr = trim(hawkmoth, 1.0, max_iter=1)
     assert not tr.converged
     assert tr.residual > 1e-8
+
+
+def test_diverging_trim_raises_with_its_last_iterate(hawkmoth, monkeypatch):
+    """A Newton that leaves the physical range (seen with the hinge moved to 0.45 L: f went
+    to -4.5 Hz) must say so, not fail later on building kinematics with f < 0."""
+    import importlib
+
+    trim_module = importlib.import_module("insectdyn.flight.trim")  # the function shadows it
+
+    def diverged(*args, **kwargs):
+        return np.array([-4.47, -0.5, 1.6]), np.array([np.nan, 1.0, 1.0]), 7
+
+    monkeypatch.setattr(trim_module, "_averaged", diverged)
+    with pytest.raises(ConvergenceError, match=r"diverged: f = -4.47 Hz.*residual inf"):
+        trim(hawkmoth, 2.0, method="averaged")
