@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from insectdyn.errors import ParameterError
+from insectdyn.errors import ConvergenceError, ParameterError
 from insectdyn.flight.modes import PAPER_TABLE2, paper_table2_eigenvalues
 from insectdyn.flight.stability import floquet, stability
 from insectdyn.flight.trim import trim
@@ -58,22 +58,36 @@ def run_task(model: InsectModel, speed: float, aero: str, n_steps: int | None,
 
     When the periodic-orbit trim does not converge (it happens with the UVLM at some speeds),
     the task records that trim and its residual, then falls back to the averaged trim for the
-    cycle-averaged stability (no Floquet analysis without the periodic orbit)."""
-    tr = trim(model, speed, aero=aero, n_steps=n_steps)
-    out: dict[str, Any] = {"speed": speed, "aero": aero, "trim": tr.to_dict()}
-    if not tr.converged:
-        out["periodic_trim_failed"] = tr.to_dict()
-        out["error"] = f"periodic trim did not converge (residual {tr.residual:.3g})"
-        tr = trim(model, speed, aero=aero, method="averaged", n_steps=n_steps)
+    cycle-averaged stability (no Floquet analysis without the periodic orbit). A solver that
+    fails outright (:class:`ConvergenceError`: a trim that diverges, a wake that blows up) is
+    recorded as the task's error, so that the study goes on and a resumed run does not retry
+    it."""
+    out: dict[str, Any] = {"speed": speed, "aero": aero}
+    try:
+        tr = trim(model, speed, aero=aero, n_steps=n_steps)
         out["trim"] = tr.to_dict()
         if not tr.converged:
-            out["error"] += f"; averaged trim neither (residual {tr.residual:.3g})"
-            return out
-    st = stability(model, tr, aero=aero)
-    out["stability"] = st.to_dict()
-    if tr.method == "periodic":
-        out["floquet"] = floquet(model, tr, aero=aero, averaged=st).to_dict()
+            out["periodic_trim_failed"] = tr.to_dict()
+            out["error"] = f"periodic trim did not converge (residual {tr.residual:.3g})"
+            tr = trim(model, speed, aero=aero, method="averaged", n_steps=n_steps)
+            out["trim"] = tr.to_dict()
+            if not tr.converged:
+                out["error"] += f"; averaged trim neither (residual {tr.residual:.3g})"
+                return out
+        st = stability(model, tr, aero=aero)
+        out["stability"] = st.to_dict()
+        if tr.method == "periodic":
+            out["floquet"] = floquet(model, tr, aero=aero, averaged=st).to_dict()
+    except ConvergenceError as exc:
+        out.setdefault("trim", _no_trim())
+        out["error"] = "; ".join(filter(None, [out.get("error"), str(exc)]))
     return out
+
+
+def _no_trim() -> dict[str, Any]:
+    """Table row values of a task whose trim failed outright."""
+    return {"frequency_hz": None, "phi_mean_deg": None, "alpha_mean_deg": None,
+            "residual": math.inf, "converged": False, "method": "failed"}
 
 
 def run_study(model: InsectModel, out: str | Path, aero: str = "qs",
@@ -203,9 +217,10 @@ def write_report(results: list[dict[str, Any]], out: Path, aero: str = "qs") -> 
         figures["eigenvalue_map"] = str(eigenvalue_map(
             cases, out / "fig3_eigenvalues.png", third_label="Floquet exponents per wingbeat",
             title=f"A⁺ eigenvalues ({wing} wings) and Floquet exponents"))
-    figures["trim"] = str(trim_table_plot(
-        [{k: row[k] for k in ("u_e", "f_hz", "phi_mean_deg", "alpha_mean_deg", "body")}
-         for row in rows if row["converged"]], out / "table1_trim.png"))
+    trimmed = [{k: row[k] for k in ("u_e", "f_hz", "phi_mean_deg", "alpha_mean_deg", "body")}
+               for row in rows if row["converged"]]
+    if trimmed:
+        figures["trim"] = str(trim_table_plot(trimmed, out / "table1_trim.png"))
     table2 = _write_table2(results, out, wing)
     summary = {"rows": rows, "table2": table2, "figures": figures, "tasks": results}
     (out / "results.json").write_text(json.dumps(summary, indent=1, default=str))

@@ -68,3 +68,28 @@ def test_table2_says_why_there_is_no_4_m_s_column(tmp_path):
     assert "no trimmed flight at 4.0 m/s (periodic trim did not converge" in text
     assert "| mode (paper) |" in text and "| mode (ours) |" not in text
     assert out["ours"] == []
+
+
+def test_a_failing_solver_is_recorded_and_the_study_goes_on(tmp_path, monkeypatch, hawkmoth):
+    """A trim that diverges (ConvergenceError) at one speed becomes that task's error; the
+    other speeds are studied, the tables say why the row is empty, and a resumed run reads the
+    failed task from disk instead of retrying it."""
+    from insectdyn.errors import ConvergenceError
+    from insectdyn.study import reproduce
+
+    real_trim = reproduce.trim
+
+    def trim_failing_at_1(model, speed, **kw):
+        if speed == 1.0:
+            raise ConvergenceError("trim at 1 m/s (periodic, qs) diverged: f = -4.47 Hz")
+        return real_trim(model, speed, **kw)
+
+    monkeypatch.setattr(reproduce, "trim", trim_failing_at_1)
+    summary = reproduce.run_study(hawkmoth, tmp_path, "qs", speeds=[0.0, 1.0], progress=False)
+    rows = {r["u_e"]: r for r in summary["rows"]}
+    assert rows[0.0]["converged"] and not rows[1.0]["converged"]
+    assert "diverged: f = -4.47 Hz" in rows[1.0]["note"]
+    assert "| 1.0 | – |" in (tmp_path / "table1.md").read_text()
+    monkeypatch.setattr(reproduce, "trim", real_trim)  # a resume must not retry the task
+    again = reproduce.run_study(hawkmoth, tmp_path, "qs", speeds=[1.0], progress=False)
+    assert "diverged" in again["rows"][0]["note"]
