@@ -736,24 +736,21 @@ def _panel_loads(
     return p_chord + p_rest + p_lev, force, moment
 
 
-def _leg_geometry(s: _Surface) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Midpoints and vectors of the unique bound legs of the current (inertial) rings:
-    spanwise legs (nc+1, ns, 3), row i from vertex (i, j) to (i, j+1), and chordwise legs
-    (nc, ns+1, 3), column j from vertex (i, j) to (i+1, j); row nc is the shedding line."""
+def _legs(s: _Surface) -> tuple[np.ndarray, np.ndarray]:
+    """Midpoints and vectors (m, 3) of the unique bound legs of the current (inertial) rings:
+    first the spanwise legs (nc+1 rows of ns), row i from vertex (i, j) to (i, j+1), then the
+    chordwise legs (nc rows of ns+1), column j from vertex (i, j) to (i+1, j); row nc of the
+    spanwise legs is the shedding line."""
     r = s.rings
-    return (0.5 * (r[:, 1:] + r[:, :-1]), r[:, 1:] - r[:, :-1],
-            0.5 * (r[1:] + r[:-1]), r[1:] - r[:-1])
-
-
-def _leg_points(s: _Surface) -> np.ndarray:
-    """All bound-leg midpoints of :func:`_leg_geometry`, spanwise first, as (m, 3)."""
-    span_mid, _, chord_mid, _ = _leg_geometry(s)
-    return np.concatenate([span_mid.reshape(-1, 3), chord_mid.reshape(-1, 3)])
+    mids = np.concatenate([(0.5 * (r[:, 1:] + r[:, :-1])).reshape(-1, 3),
+                           (0.5 * (r[1:] + r[:-1])).reshape(-1, 3)])
+    vecs = np.concatenate([(r[:, 1:] - r[:, :-1]).reshape(-1, 3), (r[1:] - r[:-1]).reshape(-1, 3)])
+    return mids, vecs
 
 
 def _leg_loads(
-    s: _Surface, u_legs: np.ndarray, vinf: np.ndarray, dgamma_dt: np.ndarray,
-    options: UVLMOptions,
+    s: _Surface, legs: tuple[np.ndarray, np.ndarray], u_legs: np.ndarray, vinf: np.ndarray,
+    dgamma_dt: np.ndarray, options: UVLMOptions,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pressure jump (nc, ns), force (3,), moment about the lattice origin (3,) from the
     Kutta--Joukowski force on every bound vortex leg (Simpson, Palacios & Murua 2013, AIAA J.
@@ -765,14 +762,15 @@ def _leg_loads(
     circulations; at the trailing edge the first wake row's, i.e. the previous trailing-edge
     circulation), ``l_leg`` the leg vector and ``V_leg`` the flow velocity relative to the wing
     at the leg midpoint (freestream + velocity induced by wings and wakes, which is zero on the
-    leg's own line - panel velocity), ``u_legs`` the induced part at :func:`_leg_points`.  Unlike
+    leg's own line - panel velocity), ``legs`` the midpoints and vectors of :func:`_legs`,
+    ``u_legs`` the induced part at the midpoints.  Unlike
     the pressure jump of :func:`_panel_loads` it has in-plane parts: induced drag and the
     leading-edge suction on the spanwise legs, spanwise forces on the chordwise legs.  Leg forces
     act at the leg midpoints, the ``dG/dt`` term at the collocation point; each panel's
     pressure jump is its normal force (half of each shared leg) per area.
     """
     rho, g, nc, ns = options.rho, s.gamma, s.nc, s.ns
-    span_mid, span_vec, chord_mid, chord_vec = _leg_geometry(s)
+    mids, vecs = legs
     # Net leg circulations in the orientation of kernels.pack_sheet_vertices (rings with
     # sign +1 circulate (i, j) -> (i+1, j) -> (i+1, j+1) -> (i, j+1)).
     g_span = np.zeros((nc + 1, ns))  # G_i-1,j - G_ij along (i, j) -> (i, j+1)
@@ -783,8 +781,6 @@ def _leg_loads(
     g_chord = np.zeros((nc, ns + 1))  # G_ij - G_i,j-1 along (i, j) -> (i+1, j)
     g_chord[:, :-1] += g
     g_chord[:, 1:] -= g
-    mids = np.concatenate([span_mid.reshape(-1, 3), chord_mid.reshape(-1, 3)])
-    vecs = np.concatenate([span_vec.reshape(-1, 3), chord_vec.reshape(-1, 3)])
     strength = s.sign * np.concatenate([g_span.ravel(), g_chord.ravel()])
     rel = vinf + u_legs - (s.v + np.cross(s.omega, mids - s.p))
     f_legs = rho * strength[:, None] * np.cross(rel, vecs)
@@ -812,13 +808,15 @@ def _surface_loads(
     "bernoulli" only)."""
     forces, moments, pj = [], [], []
     if options.load_method == "kutta_joukowski":
-        pts = [_leg_points(s) for s in surfaces]
+        legs = [_legs(s) for s in surfaces]
+        pts = [mids for mids, _ in legs]
         u = sum(_induced(pts, sh) for sh in sheets)
         ends = np.cumsum([0] + [len(p) for p in pts])
     k = 0
     for i, s in enumerate(surfaces):
         if options.load_method == "kutta_joukowski":
-            dp, f, m = _leg_loads(s, u[ends[i] : ends[i + 1]], vinf, dgamma_dt[i], options)
+            dp, f, m = _leg_loads(s, legs[i], u[ends[i] : ends[i + 1]], vinf, dgamma_dt[i],
+                                  options)
         else:
             q = vinf + u_colloc[k : k + s.n] - s.v_colloc
             dp, f, m = _panel_loads(s, q, dgamma_dt[i], options)

@@ -11,7 +11,7 @@ from insectdyn.aero.lattice import Lattice
 from insectdyn.aero.uvlm import UVLMOptions, run_prescribed, steady_solve
 from insectdyn.errors import ParameterError
 from tests.aero.test_uvlm_steady import REF_8X40, lift_slope
-from tests.aero.test_uvlm_symmetry import hover_pose, mirror_pose, small_wing
+from tests.aero.test_uvlm_symmetry import hover_half_and_pair, hover_pose, small_wing
 from tests.aero.test_uvlm_unsteady import peer_wing_thrust_lift
 
 RHO = 1.225
@@ -116,13 +116,7 @@ def test_garrick_reference_has_the_quasi_steady_limit():
 
 
 def test_half_model_equals_explicit_pair_with_leg_forces():
-    lat = small_wing()
-    dt = 1.0 / (26.0 * 16)
-    n = 24
-    half = run_prescribed([lat], lambda t: [hover_pose(t)], dt, n, symmetry=True, options=LEGS)
-    pair = run_prescribed([lat, lat.mirrored()],
-                          lambda t: [hover_pose(t), mirror_pose(hover_pose(t))], dt, n,
-                          options=LEGS)
+    half, pair = hover_half_and_pair(LEGS)
     scale = np.abs(pair.force[:, 0]).max()
     assert np.abs(half.force[:, 0] - pair.force[:, 0]).max() < 1e-9 * scale
     mscale = np.abs(pair.moment[:, 0]).max()

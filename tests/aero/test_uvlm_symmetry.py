@@ -47,13 +47,21 @@ def small_wing():
     return Lattice.from_planform([0.0, 0.04], [0.004, 0.003], [-0.014, -0.008], 4, 5)
 
 
-def test_half_model_equals_explicit_pair_in_hover_with_flip():
+def hover_half_and_pair(options=None, n=24):
+    """The small wing in hover (16 steps per wingbeat; n = 24 is 1.5 wingbeats, through both
+    stroke reversals) as a half model and as an explicit pair: (half, pair) UVLMResults."""
     lat = small_wing()
     dt = 1.0 / (26.0 * 16)
-    n = 24  # 1.5 wingbeats, through both stroke reversals
-    half = run_prescribed([lat], lambda t: [hover_pose(t)], dt, n, symmetry=True)
+    half = run_prescribed([lat], lambda t: [hover_pose(t)], dt, n, symmetry=True,
+                          options=options)
     pair = run_prescribed([lat, lat.mirrored()],
-                          lambda t: [hover_pose(t), mirror_pose(hover_pose(t))], dt, n)
+                          lambda t: [hover_pose(t), mirror_pose(hover_pose(t))], dt, n,
+                          options=options)
+    return half, pair
+
+
+def test_half_model_equals_explicit_pair_in_hover_with_flip():
+    half, pair = hover_half_and_pair()
     scale = np.abs(pair.force[:, 0]).max()
     # Same arithmetic up to the order of summation and the 2x2-block vs one-block solve:
     # round-off, amplified by the free wake's roll-up over 24 steps.
@@ -107,17 +115,10 @@ def test_cross_core_keeps_half_model_equal_to_explicit_pair():
     """The cross core (UVLMOptions.cross_core_fraction) treats the image like the other wing
     of an explicit pair, so the two set-ups stay equal; the wing of hover_pose crosses the
     symmetry plane at the reversals (by 2.6 mm), where the core changes the loads."""
-    lat = small_wing()
-    dt = 1.0 / (26.0 * 16)
-    n = 24
-    opts = UVLMOptions(cross_core_fraction=1.0)
-    half = run_prescribed([lat], lambda t: [hover_pose(t)], dt, n, symmetry=True, options=opts)
-    pair = run_prescribed([lat, lat.mirrored()],
-                          lambda t: [hover_pose(t), mirror_pose(hover_pose(t))], dt, n,
-                          options=opts)
+    half, pair = hover_half_and_pair(UVLMOptions(cross_core_fraction=1.0))
     scale = np.abs(pair.force[:, 0]).max()
     assert np.abs(half.force[:, 0] - pair.force[:, 0]).max() < 1e-9 * scale
-    plain = run_prescribed([lat], lambda t: [hover_pose(t)], dt, n, symmetry=True)
+    plain, _ = hover_half_and_pair()
     assert np.abs(plain.force[:, 0] - half.force[:, 0]).max() > 1e-4 * scale
 
 
