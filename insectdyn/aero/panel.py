@@ -28,8 +28,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import lu_solve
 
+from insectdyn.aero import kernels
 from insectdyn.aero import panel_kernels as pk
 from insectdyn.aero.mesh import SurfaceMesh
 from insectdyn.errors import ParameterError
@@ -93,7 +94,12 @@ class PanelBody:
         S, D = pk.potential_matrices(c(mesh.centroids), *self._geo, True)
         self._S = S
         self._D = D
-        self._lu = lu_factor(D, check_finite=True)
+        if not np.isfinite(D).all():
+            raise ParameterError("body influence matrix is not finite: check the mesh")
+        # numba LU (one thread, fixed operation order), not LAPACK's: a threaded getrf rounds
+        # differently with the BLAS thread count, and a Dask worker (one BLAS thread) must give
+        # the serial run's numbers bit for bit (tests/study/test_dask.py)
+        self._lu = kernels.lu_factor(D)
         self._nb, self._gw = _gradient_operator(mesh)
         # generalised normals of unit translations and rotations about the origin
         self._g6 = np.hstack([mesh.normals, np.cross(mesh.centroids, mesh.normals)])

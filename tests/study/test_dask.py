@@ -1,11 +1,14 @@
 """Scale-out (issue 13, item 5): the study on a Dask LocalCluster of 2 worker processes gives
-the serial run's results.json byte for byte; without Dask, --workers says how to install it."""
+the serial run's results.json byte for byte (and a body task its serial result, although the
+workers run with one BLAS thread); without Dask, --workers says how to install it."""
 
+import json
 import sys
 
 import pytest
 
 from insectdyn.cli import main
+from insectdyn.study.tasks import StudyTask, run_task
 
 from .conftest import SPEEDS
 
@@ -34,8 +37,11 @@ def test_dask_two_workers_equal_serial(qs_reference, tmp_path, hawkmoth):
                                           executor=executor)
         finally:
             reproduce.StudyProgress = real
+        body_task = StudyTask("qs+body", 1.0)
+        [(_, on_worker)] = list(executor.run(hawkmoth, [body_task], lambda key, stage: None))
     finally:
         executor.close()
+    assert json.dumps(on_worker) == json.dumps(run_task(hawkmoth, body_task))
     assert summary["run"] == {"tasks": 3, "reused": 0, "computed": 3}
     assert ((tmp_path / "qs" / "results.json").read_bytes()
             == (qs_reference / "results.json").read_bytes())
