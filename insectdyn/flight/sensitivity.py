@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+import weakref
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -100,6 +101,24 @@ class SensitivityResult:
         """(3, n) matrix of d(f, φ̄ deg, ᾱ deg)/d(names)."""
         return np.column_stack([self.row(n).derivative for n in names])
 
+    def reach_toward(self, target: float, output: str = "phi_mean_deg",
+                     ) -> dict[str, float | None]:
+        """Per input, the most ``output`` (``frequency_hz``, ``phi_mean_deg`` or
+        ``alpha_mean_deg``) moves toward ``target`` when that input alone goes to an edge of its
+        range, to first order: max over both edges e of sign(target − y) · (dy/dθ) (e − θ)
+        (≥ 0 for an input inside its range; ``None`` for an input without a range, e.g. the
+        sweep trend). Compared with the gap target − y it says which inputs can close it."""
+        keys = ("frequency_hz", "phi_mean_deg", "alpha_mean_deg")
+        if output not in keys:
+            raise ParameterError(f"output: {output!r} not one of {', '.join(keys)}")
+        k = keys.index(output)
+        sign = math.copysign(1.0, target - self.trim[k])
+        out: dict[str, float | None] = {}
+        for r in self.rows:
+            out[r.name] = None if r.range is None else max(
+                sign * r.derivative[k] * (edge - r.value) for edge in r.range)
+        return out
+
     def to_dict(self) -> dict[str, Any]:
         return {"speed": self.speed, "aero": self.aero,
                 "trim": dict(zip(("frequency_hz", "phi_mean_deg", "alpha_mean_deg"), self.trim,
@@ -137,8 +156,25 @@ class _Setting:
                                  {**self.overrides, **(extra or {})})
 
 
+_PERTURBED: dict[int, tuple[weakref.ref, dict[tuple[str, float], InsectModel]]] = {}
+"""Perturbed models by base model (its id, checked through a weak reference): the same hinge
+steps recur at every speed of a study, and a rebuild (URDF, meshes, Pinocchio) costs ~0.5 s."""
+
+
 def _perturbed_model(model: InsectModel, name: str, value: float) -> InsectModel:
-    """The model rebuilt (URDF and all) with the parameter-file field ``name`` set to value."""
+    """The model rebuilt (URDF and all) with the parameter-file field ``name`` set to value
+    (built once per base model, name and value)."""
+    ref, cache = _PERTURBED.get(id(model), (None, {}))
+    if ref is None or ref() is not model:
+        cache = {}
+        _PERTURBED[id(model)] = (weakref.ref(model), cache)
+    key = (name, float(value))
+    if key not in cache:
+        cache[key] = _rebuilt_model(model, name, value)
+    return cache[key]
+
+
+def _rebuilt_model(model: InsectModel, name: str, value: float) -> InsectModel:
     params = model.params
     body = replace(params.body, **{name: float(value)})
     new = replace(params, body=body)

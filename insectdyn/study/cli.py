@@ -22,13 +22,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     try:
         summary = run_paper_study(model, args.out, aeros, speeds, n_steps=args.steps,
                                   quick=args.quick, progress=not args.quiet, executor=executor,
-                                  preset=args.preset)
+                                  preset=args.preset, inputs=not args.no_inputs)
     finally:
         executor.close()
     out = Path(args.out) / "quick" if args.quick else Path(args.out)
     out = out if args.preset == "default" else out / args.preset
+    csv = summary.get("sensitivity", {}).get("csv")
     print(f"results in {out}/: report.md, results.json, table1_pairs.md, table2_pairs.md, "
-          f"floquet.md, {', '.join(summary['figures'].values())}; per model in "
+          f"floquet.md, {csv + ', ' if csv else ''}{', '.join(summary['figures'].values())}; "
+          "per model in "
           f"{', '.join(a + '/' for a in aeros)}")
     return 0
 
@@ -76,6 +78,11 @@ def add_parser(sub) -> None:
                    help="kinematics preset: default (sourced), calibrated (the "
                    "calibrated-<aero> section written by insectdyn calibrate, fitted to the "
                    "paper's Table 1) or a section name of kinematics_presets.toml")
+    p.add_argument("--no-inputs", action="store_true",
+                   help="leave out of report.md the qs trim sensitivity table and the "
+                   "calibrated preset's results (by default both are computed: the sensitivity "
+                   "units in OUT/qs/sensitivity/, the calibrated qs and qs+body runs in "
+                   "OUT/calibrated/)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--urdf", default=None, help="insect URDF (default: hawkmoth)")
     p.add_argument("--params", default=None, help="parameter file (default: hawkmoth)")

@@ -498,9 +498,11 @@ def write_paper_report(model: InsectModel, out: Path,
                        summaries: Mapping[str, dict[str, Any]],
                        tasks: Mapping[str, Sequence[StudyTask]], speeds: Sequence[float],
                        quick: bool = False,
-                       extra_sections: Mapping[str, str] | None = None) -> dict[str, Any]:
+                       extra_sections: Mapping[str, str] | None = None,
+                       extra_results: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Write the combined report (module docstring) from the per-model ``summaries`` of
-    :func:`insectdyn.study.reproduce.run_study`; returns what goes to ``results.json``."""
+    :func:`insectdyn.study.reproduce.run_study`; returns what goes to ``results.json``
+    (with ``extra_results``, the numbers of ``extra_sections``, under their own keys)."""
     from insectdyn.viz.figures import eigenvalue_shift_panels
 
     speeds = [float(s) for s in speeds]
@@ -568,6 +570,7 @@ def write_paper_report(model: InsectModel, out: Path,
         "figures": figures, "fig2_notes": fig2_notes, "findings": findings,
         "assumed_inputs": assumed,
         "extra_sections": dict(extra_sections or {}),
+        **dict(extra_results or {}),
     }
     report = _report_markdown(summary, members, pairs, t1_md, t2_md, fl_md, quick)
     write_atomic(out / "report.md", report)

@@ -138,16 +138,21 @@ def run_paper_study(model: InsectModel, out: str | Path,
                     n_steps: int | None = None, quick: bool = False, progress: bool = True,
                     executor: SerialExecutor | DaskExecutor | None = None,
                     extra_sections: Mapping[str, str] | None = None,
-                    preset: str = "default") -> dict[str, Any]:
+                    preset: str = "default", inputs: bool = True) -> dict[str, Any]:
     """The paper's study: every wing model of ``aeros`` (default: those of
     :data:`DEFAULT_MODELS` that are registered) in its own folder ``out/<aero>/``
     (:func:`run_study`), then the combined report of :mod:`insectdyn.study.report` in
     ``out``: ``report.md``, ``results.json``, the paired Tables 1, 2, Fig. 2, 3 and the Floquet
     table. ``quick`` runs the coarse resolution into ``out/quick/`` (never mixed with the
-    default one). ``extra_sections``: more report sections, {title: Markdown} (e.g. the trim
-    sensitivity table), placed before the assumed inputs. ``preset``: ``"default"`` (the
+    default one). The report also carries the trim sensitivity of the ``qs`` trims and, with
+    the default preset, the calibrated preset's results beside the default's
+    (:mod:`insectdyn.study.inputs_report`: its stored units, its runs in ``out/calibrated/``);
+    ``inputs=False`` leaves both out (``--no-inputs``).
+    ``extra_sections``: more report sections, {title: Markdown}, placed before the assumed
+    inputs. ``preset``: ``"default"`` (the
     sourced kinematics) or ``"calibrated"`` (each wing model's preset fitted to the paper's
     Table 1, ``insectdyn calibrate``), written into ``out/calibrated/``."""
+    from insectdyn.study.inputs_report import inputs_sections
     from insectdyn.study.report import write_paper_report
 
     if aeros is None:
@@ -163,8 +168,13 @@ def run_paper_study(model: InsectModel, out: str | Path,
                                     n_steps=n_steps, progress=progress, executor=executor,
                                     quick=quick, preset=preset)
     tasks = {aero: study_tasks(aero, speeds, quick, n_steps, preset) for aero in aeros}
+    # the sensitivity table and the calibrated preset beside the default (stored units too)
+    sections, numbers = inputs_sections(model, out, aeros, summaries, tasks, speeds,
+                                        n_steps=n_steps, quick=quick, progress=progress,
+                                        executor=executor, preset=preset) if inputs else ({}, {})
     return write_paper_report(model, out, summaries, tasks, speeds, quick=quick,
-                              extra_sections=extra_sections)
+                              extra_sections={**sections, **(extra_sections or {})},
+                              extra_results=numbers)
 
 
 def _stderr(line: str) -> None:

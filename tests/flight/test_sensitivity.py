@@ -14,6 +14,7 @@ import pytest
 
 from insectdyn import trim_sensitivity
 from insectdyn.cli import main
+from insectdyn.errors import ParameterError
 from insectdyn.flight.calibrate import _trim_at, default_preset_path, fit_speed, paper_targets
 from insectdyn.flight.sensitivity import _base_value, _Setting, _values, retrim
 from insectdyn.flight.trim import trim
@@ -102,3 +103,24 @@ def test_calibrated_qs_preset_reproduces_targets_where_inside(model):
 
 def speed_index(speed):
     return int(round(speed))
+
+
+def test_reach_toward_is_the_derivative_times_the_way_to_the_edge():
+    """Analytic: an input alone at the edge of its range moves the output by dy/dθ (e − θ) to
+    first order; the reach is the larger move toward the target (None without a range)."""
+    from insectdyn.flight.sensitivity import SensitivityResult, SensitivityRow
+
+    rows = [SensitivityRow("a", 10.0, "deg", (5.0, 20.0), 0.1, 0.5, -0.2, "test"),
+            SensitivityRow("b", 0.3, "L", (0.2, 0.4), 1.0, -10.0, 3.0, "test"),
+            SensitivityRow("k", 0.0, "deg/(m/s)", None, 0.0, 1.0, 0.0, "test")]
+    sens = SensitivityResult(1.0, "qs", (25.0, -16.0, 90.0), rows)
+    up = sens.reach_toward(-5.0)  # φ̄ must rise: a to 20 (+5), b to 0.2 (+1)
+    assert up == {"a": pytest.approx(5.0, abs=1e-12), "b": pytest.approx(1.0, abs=1e-12),
+                  "k": None}
+    down = sens.reach_toward(-30.0)  # φ̄ must fall: a to 5 (−2.5), b to 0.4 (−1)
+    assert down["a"] == pytest.approx(2.5, abs=1e-12)
+    assert down["b"] == pytest.approx(1.0, abs=1e-12)
+    f = sens.reach_toward(26.0, "frequency_hz")  # f must rise: a to 20 (+1), b to 0.4 (+0.1)
+    assert f["a"] == pytest.approx(1.0, abs=1e-12) and f["b"] == pytest.approx(0.1, abs=1e-12)
+    with pytest.raises(ParameterError, match="output"):
+        sens.reach_toward(0.0, "phi")

@@ -1,5 +1,6 @@
 """A quick quasi-steady study run once, serially, as the reference of the resume and Dask
-tests (3 speeds, ~5 s)."""
+tests (3 speeds, ~5 s; without the inputs sections, ``--no-inputs``: their stored units are
+tested by the quick paper study, tests/study/test_paper_study.py)."""
 
 import shutil
 
@@ -13,7 +14,7 @@ SPEEDS = ["0", "1", "2"]
 def reproduce(out, *extra):
     """``insectdyn reproduce`` of the quasi-steady study at SPEEDS into ``out``."""
     return main(["reproduce", "--out", str(out), "--aero", "qs", "--speeds", *SPEEDS,
-                 "--quiet", *extra])
+                 "--quiet", "--no-inputs", *extra])
 
 
 @pytest.fixture(scope="session")

@@ -2,20 +2,30 @@
 Floquet table, report.md, results.json), its honesty marks and its numbers against the task
 files.
 
-Runtime: the quasi-steady pair (`qs`, `qs+body`) runs at all five speeds (~20 s of CPU); the
-UVLM joins at 1 and 2 m/s only (~15 s): at --quick its periodic trim at 0 m/s still takes about
-45 s of CPU (hundreds of simulated wingbeats without converging). The marks are also exercised
-by trims made to fail."""
+Runtime: the quasi-steady pair (`qs`, `qs+body`) runs at all five speeds (~20 s of CPU), with
+the inputs sections: the qs trim sensitivity units and the pair again with the calibrated
+preset; the UVLM joins at 1 and 2 m/s only (~15 s, without the inputs sections): at --quick its
+periodic trim at 0 m/s still takes about 45 s of CPU (hundreds of simulated wingbeats without
+converging). The marks are also exercised by trims made to fail."""
 
+import csv
 import json
+import tomllib
 
 import numpy as np
 import pytest
 
+from insectdyn import trim_sensitivity
 from insectdyn.aero import UVLMAero, available_models
 from insectdyn.aero.frame import AeroFrame
 from insectdyn.cli import main
 from insectdyn.errors import ConvergenceError
+from insectdyn.flight.calibrate import default_preset_path
+from insectdyn.flight.results import TrimResult
+from insectdyn.flight.sensitivity import DEFAULT_INPUTS
+from insectdyn.kinematics.presets import preset_ranges
+from insectdyn.study import inputs_report
+from insectdyn.study.inputs_report import CALIBRATED_TITLE, SENSITIVITY_TITLE
 from insectdyn.study.report import AVERAGED, MISSING, mode_shifts, task_status
 from insectdyn.study.tasks import StudyTask
 
@@ -26,11 +36,13 @@ def _task_files(folder):
     return {p.stem: json.loads(p.read_text())["result"] for p in (folder / "tasks").glob("*.json")}
 
 
+QUICK_PAIR = ["reproduce", "--quick", "--quiet", "--aero", "qs", "qs+body"]
+
+
 @pytest.fixture(scope="module")
 def quick_study(tmp_path_factory):
     root = tmp_path_factory.mktemp("paper")
-    assert main(["reproduce", "--out", str(root), "--quick", "--quiet",
-                 "--aero", "qs", "qs+body"]) == 0
+    assert main([*QUICK_PAIR, "--out", str(root)]) == 0
     return root / "quick"
 
 
@@ -38,8 +50,8 @@ def quick_study(tmp_path_factory):
 def quick_uvlm(tmp_path_factory):
     """The default paper models (uvlm+body is opt-in: not run here) at 1 and 2 m/s."""
     root = tmp_path_factory.mktemp("paper_uvlm")
-    assert main(["reproduce", "--out", str(root), "--quick", "--quiet", "--speeds", "1", "2"]
-                ) == 0
+    assert main(["reproduce", "--out", str(root), "--quick", "--quiet", "--speeds", "1", "2",
+                 "--no-inputs"]) == 0
     return root / "quick"
 
 
@@ -72,7 +84,10 @@ def test_quick_study_writes_every_table_and_figure(quick_study):
     assert "fig3 qs / qs+body" in data["figures"]
     report = (out / "report.md").read_text()
     for section in ("## Table 1", "## Fig. 3", "## Table 2", "## Fig. 2", "## Floquet analysis",
-                    "## Assumed inputs", "## What matches the paper"):
+                    "## Assumed inputs", "## What matches the paper", f"## {SENSITIVITY_TITLE}",
+                    "dφ̄/dθ", "df/dθ", "dᾱ/dθ",
+                    "φ̄ gap and what each input can close inside its range",
+                    f"## {CALIBRATED_TITLE}", "**fitted**", "**not measured**"):
         assert section in report, section
     # the UVLM pair was not run: shown as missing, not faked
     assert data["models"]["uvlm"]["state"].startswith("not run")
@@ -117,6 +132,138 @@ def test_quick_study_numbers_are_the_task_files(quick_study):
                 assert row[f"ours_{side}"] == trim[trim_key]
     for row in data["table1"]["qs / qs+body"]:
         assert row["body_effect_ours"] == row["ours_with"] - row["ours_without"]
+
+
+SENS_KEYS = ("d_frequency_hz", "d_phi_mean_deg", "d_alpha_mean_deg")
+
+
+def test_quick_study_sensitivity_is_trim_sensitivity_of_its_trims(quick_study, hawkmoth):
+    """The stored units, results.json and the CSV hold insectdyn.trim_sensitivity of the study's
+    own qs trims, every default input at every speed; the gap table's reach is the derivative
+    times the way to the edge of the range that moves φ̄ toward the paper."""
+    data = json.loads((quick_study / "results.json").read_text())
+    sens = data["sensitivity"]
+    assert sens["aero"] == "qs" and sens["inputs"] == list(DEFAULT_INPUTS)
+    units = {u["speed"]: u for u in sens["units"]}
+    assert sorted(units) == [0, 1, 2, 3, 4]
+    for s, u in units.items():
+        assert [r["name"] for r in u["rows"]] == list(DEFAULT_INPUTS), s
+        stored = json.loads((quick_study / "qs" / "sensitivity" / "tasks"
+                             / f"qs_{s:.2f}_quick.json").read_text())
+        assert stored["result"] == u and stored["manifest"]["unit"] == "trim_sensitivity"
+    # a direct call on the same trim (the qs task file's)
+    trim = TrimResult.from_dict(_task_files(quick_study / "qs")["qs_2.00_quick"]["trim"])
+    direct = trim_sensitivity(hawkmoth, trim,
+                              inputs=("stroke_plane_deg", "hinge_x_from_nose_over_L"))
+    u = units[2.0]
+    for r in direct.rows:
+        got = next(x for x in u["rows"] if x["name"] == r.name)
+        np.testing.assert_allclose([got[k] for k in SENS_KEYS], r.derivative, rtol=0,
+                                   atol=1e-10)
+    # the gap table's numbers
+    paper = u["paper_phi_mean_deg"]
+    sign = np.sign(paper - u["trim"]["phi_mean_deg"])
+    for r in u["rows"]:
+        reach = u["phi_reach_toward_paper_deg"][r["name"]]
+        if r["range"] is None:
+            assert reach is None
+        else:
+            assert reach == max(sign * r["d_phi_mean_deg"] * (e - r["value"]) for e in r["range"])
+            assert reach >= 0  # every default input lies inside its range
+    with (quick_study / "sensitivity_qs.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 5 * len(DEFAULT_INPUTS)
+    row = next(r for r in rows if r["u_e"] == "2.0" and r["input"] == "hinge_x_from_nose_over_L")
+    assert float(row["d_phi_mean_deg"]) == direct.row("hinge_x_from_nose_over_L").d_phi_mean_deg
+
+
+def test_quick_study_calibrated_beside_default(quick_study):
+    """The calibrated columns are the calibrated-qs tasks' trims, the default columns the
+    default tasks'; the flags are the preset file's section."""
+    data = json.loads((quick_study / "results.json").read_text())
+    p = data["calibrated_preset"]["qs / qs+body"]
+    assert p["section"] == "calibrated-qs" and "fitted to the paper's Table 1" in p["provenance"]
+    cal = {a: _task_files(quick_study / "calibrated" / a) for a in ("qs", "qs+body")}
+    default = {a: _task_files(quick_study / a) for a in ("qs", "qs+body")}
+    for r in p["rows"]:
+        s, key = r["u_e"], {"f_hz": "frequency_hz"}.get(r["quantity"], r["quantity"])
+        for side, a in (("without", "qs"), ("with", "qs+body")):
+            assert r[f"calibrated_ours_{side}"] == cal[a][f"{a}_calibrated-qs_{s:.2f}_quick"][
+                "trim"][key]
+            assert r[f"default_ours_{side}"] == default[a][f"{a}_{s:.2f}_quick"]["trim"][key]
+        assert r["calibrated_body_effect_ours"] == (r["calibrated_ours_with"]
+                                                    - r["calibrated_ours_without"])
+    section = tomllib.loads(default_preset_path().read_text())["calibrated-qs"]
+    ranges = preset_ranges()
+    for i, f in enumerate(p["flags"]):
+        assert f["reproduces_paper"] == section["reproduces_paper"][i]
+        assert f["fit_residual"]["phi_mean_deg"] == section["fit_residual"]["phi_mean_deg"][i]
+        assert f["at_bound"] == [k for k in ("body_angle_deg", "stroke_plane_deg",
+                                             "sweep_amplitude_deg")
+                                 if section[k]["value"][i] in (ranges[k].lo[i], ranges[k].hi[i])]
+
+
+def test_quick_study_rerun_reuses_the_stored_units(quick_study):
+    """A rerun computes no sensitivity unit and no calibrated task again: same results.json."""
+    counts = json.loads((quick_study / "qs" / "sensitivity" / "run.json").read_text())
+    assert counts == {"units": 5, "reused": 0, "computed": 5}
+    before = (quick_study / "results.json").read_bytes()
+    assert main([*QUICK_PAIR, "--out", str(quick_study.parent)]) == 0
+    counts = json.loads((quick_study / "qs" / "sensitivity" / "run.json").read_text())
+    assert counts == {"units": 5, "reused": 5, "computed": 0}
+    for a in ("qs", "qs+body"):
+        counts = json.loads((quick_study / "calibrated" / a / "run.json").read_text())
+        assert counts == {"tasks": 5, "reused": 5, "computed": 0}
+    assert (quick_study / "results.json").read_bytes() == before
+
+
+def test_calibrated_table_without_a_section_says_so(monkeypatch):
+    monkeypatch.setattr(inputs_report, "calibrated_section", lambda wing: None)
+    p = inputs_report.calibrated_comparison(("uvlm", "uvlm+body"), {}, {}, [1.0])
+    assert p["section"] is None and "no `calibrated-uvlm` section" in p["note"]
+    md = inputs_report.calibrated_markdown({"uvlm / uvlm+body": p})
+    assert f"{MISSING} no `calibrated-uvlm` section in kinematics_presets.toml" in md
+
+
+def test_a_calibrated_uvlm_section_is_picked_up_opt_in(monkeypatch, tmp_path, hawkmoth):
+    """A calibrated-uvlm section (here the qs one under that name) is picked up: the default
+    study does not run the UVLM with it (opt-in), shows what a --preset calibrated run stored,
+    and says so where nothing is stored."""
+    from insectdyn.study.reproduce import study_tasks
+    from insectdyn.study.store import TaskStore, study_manifest
+
+    section = inputs_report.calibrated_section("qs")
+    monkeypatch.setattr(inputs_report, "calibrated_section",
+                        lambda wing: section if wing in ("qs", "uvlm") else None)
+    assert inputs_report.cheap_calibrated(["qs", "qs+body", "uvlm", "uvlm+body"]) == [
+        "qs", "qs+body"]
+    tasks = study_tasks("uvlm", [1.0, 2.0], quick=True, preset="calibrated")
+    assert tasks[0].preset == "calibrated-uvlm"
+
+    def sections():
+        return inputs_report.inputs_sections(hawkmoth, tmp_path, ["uvlm"], {}, {}, [1.0, 2.0],
+                                             quick=True, progress=False)
+
+    md, numbers = sections()
+    p = numbers["calibrated_preset"]["uvlm / uvlm+body"]
+    assert p["section"] == "calibrated-uvlm"
+    assert p["calibrated_states"]["uvlm"].startswith("not run: opt-in")
+    assert "--preset calibrated --aero uvlm" in md[CALIBRATED_TITLE]
+    assert p["calibrated_states"]["uvlm+body"] == "not run (not in --aero)"
+    assert all(r["calibrated_ours_without"] is None for r in p["rows"])
+    # a stored calibrated uvlm task at 1 m/s (as --preset calibrated writes it) is shown
+    t = tasks[0]
+    store = TaskStore(tmp_path / "calibrated" / "uvlm",
+                      study_manifest(hawkmoth, "uvlm", t.n_steps, dict(t.options), t.resolution))
+    trim = {"frequency_hz": 25.0, "phi_mean_deg": -5.0, "alpha_mean_deg": 87.0,
+            "residual": 1e-12, "converged": True, "method": "periodic"}
+    store.save(t, {"speed": 1.0, "aero": "uvlm", "trim": trim, "stability": {"modes": []}})
+    _, numbers = sections()
+    p = numbers["calibrated_preset"]["uvlm / uvlm+body"]
+    assert p["calibrated_states"]["uvlm"] == "run"
+    rows = {(r["u_e"], r["quantity"]): r for r in p["rows"]}
+    assert rows[1.0, "phi_mean_deg"]["calibrated_ours_without"] == -5.0
+    assert rows[2.0, "phi_mean_deg"]["calibrated_mark_without"] == MISSING
 
 
 def test_quick_and_default_never_mix(tmp_path):
@@ -203,6 +350,13 @@ def test_marks_for_an_averaged_and_a_failed_trim(tmp_path, monkeypatch, hawkmoth
     # the hook for more sections (e.g. the sensitivity table): before the assumed inputs
     report = (out / "report.md").read_text()
     assert report.index("## Trim sensitivity\n\n| input |") < report.index("## Assumed inputs")
+    # no sensitivity from a trim that is not a converged periodic one: marked, not computed
+    units = summary["sensitivity"]["units"]
+    assert [u["rows"] for u in units] == [[], []]
+    assert "averaged trim, periodic residual 1.6e-03" in units[0]["error"]
+    assert "diverged: f = -4.47 Hz" in units[1]["error"]
+    assert ("No sensitivity: 1 m/s no converged periodic trim (averaged trim, periodic "
+            "residual 1.6e-03)") in report
 
 
 def test_fig2_pair_draws_both_halves_or_says_why(tmp_path):

@@ -31,7 +31,7 @@ def test_sigkill_then_rerun_gives_identical_results_and_reuses_finished_tasks(
     env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_NUM_THREADS": "1"}
     proc = subprocess.Popen(
         [sys.executable, "-m", "insectdyn.cli", "reproduce", "--out", str(root), "--aero",
-         "qs", "--speeds", *SPEEDS, "--quiet"], env=env, cwd=tmp_path,
+         "qs", "--speeds", *SPEEDS, "--quiet", "--no-inputs"], env=env, cwd=tmp_path,
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 120
