@@ -145,7 +145,7 @@ def run_sensitivity(model: InsectModel, folder: Path, tasks: Sequence[StudyTask]
 
 
 def _g(x: float | None, fmt: str = "+.4g") -> str:
-    return "–" if x is None else format(x, fmt)
+    return "–" if x is None else format(x + 0.0, fmt)  # + 0.0: no "-0"
 
 
 def _per(name: str) -> str:
@@ -208,7 +208,7 @@ def _gap_note(speed: float, gap: float, reach: Mapping[str, float | None]) -> st
     ranked = sorted(((r, n) for n, r in reach.items() if r is not None), reverse=True)
     top = ", ".join(f"{n} {r:+.2f}°" for r, n in ranked[:3])
     closing = [n for r, n in ranked if r >= abs(gap)]
-    tail = (f"alone inside its range: {', '.join(closing)} closes it" if closing
+    tail = (f"closed by any one of {', '.join(closing)} alone inside its range" if closing
             else "no single input closes it inside its range")
     return f"- {speed:g} m/s: gap {gap:+.2f}°; largest reach {top}; {tail}."
 

@@ -11,7 +11,7 @@ def test_reproduce_writes_results_and_resumes(tmp_path, capsys):
     root = tmp_path / "res"
     out = root / "qs"
     assert main(["reproduce", "--out", str(root), "--aero", "qs", "--speeds", "0", "4",
-                 "--quiet"]) == 0
+                 "--quiet", "--no-inputs"]) == 0
     for name in ("table1.md", "table1.csv", "table2.md", "fig3_eigenvalues.png",
                  "table1_trim.png", "wingbeat_forces.png", "results.json"):
         assert (out / name).is_file(), name
@@ -23,7 +23,7 @@ def test_reproduce_writes_results_and_resumes(tmp_path, capsys):
     marker["result"]["trim"]["frequency_hz"] = 99.0
     task.write_text(json.dumps(marker))
     assert main(["reproduce", "--out", str(root), "--aero", "qs", "--speeds", "0",
-                 "--quiet"]) == 0
+                 "--quiet", "--no-inputs"]) == 0
     assert json.loads((out / "results.json").read_text())["rows"][0]["f_hz"] == 99.0
 
 
