@@ -409,14 +409,16 @@ def calibrated_markdown(pairs: Mapping[str, dict[str, Any]]) -> str:
 def inputs_sections(model: InsectModel, out: Path, aeros: Sequence[str],
                     summaries: Mapping[str, dict[str, Any]],
                     tasks: Mapping[str, Sequence[StudyTask]], speeds: Sequence[float],
-                    n_steps: int | None = None, quick: bool = False, progress: bool = True,
-                    executor=None, preset: str = "default",
+                    calibrated: Mapping[str, dict[str, Any]] | None = None,
+                    calibrated_tasks: Mapping[str, Sequence[StudyTask]] | None = None,
+                    preset: str = "default", progress: bool = True,
                     ) -> tuple[dict[str, str], dict[str, Any]]:
-    """Run what the two sections need (the sensitivity units; with the default preset the
-    cheap calibrated studies, :func:`cheap_calibrated`) and return ({title: Markdown},
-    {key: numbers for results.json}); the sensitivity CSV goes to ``out``."""
-    from insectdyn.study.reproduce import run_study, study_tasks
+    """The two sections as ({title: Markdown}, {key: numbers for results.json}); runs the
+    sensitivity units (:func:`run_sensitivity`) and writes their CSV into ``out``.
 
+    ``calibrated``: the calibrated studies the caller ran (:func:`cheap_calibrated`, with the
+    default preset); ``calibrated_tasks``: the calibrated tasks of the other models of the
+    pairs, whose stored results (an earlier ``--preset calibrated`` run) are shown."""
     speeds = [float(s) for s in speeds]
     sections: dict[str, str] = {}
     numbers: dict[str, Any] = {}
@@ -439,29 +441,23 @@ def inputs_sections(model: InsectModel, out: Path, aeros: Sequence[str],
                                       "report.md sets it beside the default preset.")
         numbers["calibrated_preset"] = {"note": f"this study is the {preset} preset's"}
         return sections, numbers
-    calibrated: dict[str, dict[str, Any] | str] = {}
-    for a in cheap_calibrated(aeros):
-        calibrated[a] = run_study(model, out / "calibrated" / a, aero=a, speeds=speeds,
-                                  n_steps=n_steps, progress=progress, executor=executor,
-                                  quick=quick, preset="calibrated")
+    runs: dict[str, dict[str, Any] | str] = dict(calibrated or {})
     pairs = {}
     for pair in PAIRS:
         if not set(pair) & set(aeros):
             continue
         for a in pair:
-            if a in calibrated or calibrated_section(_wing(a)) is None:
+            if a in runs or calibrated_section(_wing(a)) is None:
                 continue
             if a not in aeros:
-                calibrated[a] = "not run (not in --aero)"
+                runs[a] = "not run (not in --aero)"
                 continue
             # an expensive model: what a --preset calibrated run stored, computed only there
-            stored = _stored(model, out / "calibrated" / a,
-                             study_tasks(a, speeds, quick, n_steps, "calibrated"))
-            calibrated[a] = stored if stored is not None else (
+            stored = _stored(model, out / "calibrated" / a, (calibrated_tasks or {})[a])
+            runs[a] = stored if stored is not None else (
                 "not run: opt-in, its trims take minutes (`insectdyn reproduce --preset "
                 f"calibrated --aero {a}`)")
-        pairs[f"{pair[0]} / {pair[1]}"] = calibrated_comparison(pair, summaries, calibrated,
-                                                                speeds)
+        pairs[f"{pair[0]} / {pair[1]}"] = calibrated_comparison(pair, summaries, runs, speeds)
     sections[CALIBRATED_TITLE] = calibrated_markdown(pairs)
     numbers["calibrated_preset"] = pairs
     return sections, numbers

@@ -152,7 +152,7 @@ def run_paper_study(model: InsectModel, out: str | Path,
     inputs. ``preset``: ``"default"`` (the
     sourced kinematics) or ``"calibrated"`` (each wing model's preset fitted to the paper's
     Table 1, ``insectdyn calibrate``), written into ``out/calibrated/``."""
-    from insectdyn.study.inputs_report import inputs_sections
+    from insectdyn.study.inputs_report import cheap_calibrated, inputs_sections
     from insectdyn.study.report import write_paper_report
 
     if aeros is None:
@@ -168,10 +168,16 @@ def run_paper_study(model: InsectModel, out: str | Path,
                                     n_steps=n_steps, progress=progress, executor=executor,
                                     quick=quick, preset=preset)
     tasks = {aero: study_tasks(aero, speeds, quick, n_steps, preset) for aero in aeros}
-    # the sensitivity table and the calibrated preset beside the default (stored units too)
-    sections, numbers = inputs_sections(model, out, aeros, summaries, tasks, speeds,
-                                        n_steps=n_steps, quick=quick, progress=progress,
-                                        executor=executor, preset=preset) if inputs else ({}, {})
+    sections, numbers = {}, {}
+    if inputs:  # the sensitivity table; the calibrated preset beside the default
+        calibrated = {a: run_study(model, out / "calibrated" / a, aero=a, speeds=speeds,
+                                   n_steps=n_steps, progress=progress, executor=executor,
+                                   quick=quick, preset="calibrated")
+                      for a in (cheap_calibrated(aeros) if preset == "default" else [])}
+        others = {a: study_tasks(a, speeds, quick, n_steps, "calibrated")
+                  for a in aeros if a not in calibrated}
+        sections, numbers = inputs_sections(model, out, aeros, summaries, tasks, speeds,
+                                            calibrated, others, preset, progress)
     return write_paper_report(model, out, summaries, tasks, speeds, quick=quick,
                               extra_sections={**sections, **(extra_sections or {})},
                               extra_results=numbers)

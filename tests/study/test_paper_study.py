@@ -242,7 +242,7 @@ def test_a_calibrated_uvlm_section_is_picked_up_opt_in(monkeypatch, tmp_path, ha
 
     def sections():
         return inputs_report.inputs_sections(hawkmoth, tmp_path, ["uvlm"], {}, {}, [1.0, 2.0],
-                                             quick=True, progress=False)
+                                             calibrated_tasks={"uvlm": tasks}, progress=False)
 
     md, numbers = sections()
     p = numbers["calibrated_preset"]["uvlm / uvlm+body"]
