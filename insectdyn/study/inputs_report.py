@@ -208,7 +208,8 @@ def _gap_note(speed: float, gap: float, reach: Mapping[str, float | None]) -> st
     ranked = sorted(((r, n) for n, r in reach.items() if r is not None), reverse=True)
     top = ", ".join(f"{n} {r:+.2f}°" for r, n in ranked[:3])
     closing = [n for r, n in ranked if r >= abs(gap)]
-    tail = (f"closed by any one of {', '.join(closing)} alone inside its range" if closing
+    who = closing[0] if len(closing) == 1 else f"any one of {', '.join(closing)}"
+    tail = (f"closed by {who} alone inside its range" if closing
             else "no single input closes it inside its range")
     return f"- {speed:g} m/s: gap {gap:+.2f}°; largest reach {top}; {tail}."
 

@@ -149,9 +149,9 @@ def run_paper_study(model: InsectModel, out: str | Path,
     (:mod:`insectdyn.study.inputs_report`: its stored units, its runs in ``out/calibrated/``);
     ``inputs=False`` leaves both out (``--no-inputs``).
     ``extra_sections``: more report sections, {title: Markdown}, placed before the assumed
-    inputs. ``preset``: ``"default"`` (the
-    sourced kinematics) or ``"calibrated"`` (each wing model's preset fitted to the paper's
-    Table 1, ``insectdyn calibrate``), written into ``out/calibrated/``."""
+    inputs. ``preset``: ``"default"`` (the sourced kinematics) or ``"calibrated"`` (each wing
+    model's preset fitted to the paper's Table 1, ``insectdyn calibrate``), written into
+    ``out/calibrated/``."""
     from insectdyn.study.inputs_report import cheap_calibrated, inputs_sections
     from insectdyn.study.report import write_paper_report
 
