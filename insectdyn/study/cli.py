@@ -22,7 +22,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     try:
         summary = run_paper_study(model, args.out, aeros, speeds, n_steps=args.steps,
                                   quick=args.quick, progress=not args.quiet, executor=executor,
-                                  preset=args.preset)
+                                  preset=args.preset, dof=args.dof)
     finally:
         executor.close()
     out = Path(args.out) / "quick" if args.quick else Path(args.out)
@@ -76,6 +76,11 @@ def add_parser(sub) -> None:
                    help="kinematics preset: default (sourced), calibrated (the "
                    "calibrated-<aero> section written by insectdyn calibrate, fitted to the "
                    "paper's Table 1) or a section name of kinematics_presets.toml")
+    p.add_argument("--dof", type=int, choices=(4, 6), default=None,
+                   help="6: the six-degree-of-freedom analysis (lateral modes, 8x8 A+ and "
+                   "monodromy) with every model; 4: with none (default: with the models that "
+                   "have a CasADi form, qs and qs+body; for the UVLM it is opt-in, both wings "
+                   "and more columns)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--urdf", default=None, help="insect URDF (default: hawkmoth)")
     p.add_argument("--params", default=None, help="parameter file (default: hawkmoth)")

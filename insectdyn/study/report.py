@@ -14,7 +14,9 @@ their task files as read back) and writes into the study folder:
 - Table 2 (``table2_pairs.md``): eigenvectors at 4 m/s without and with body, beside the paper's;
 - Fig. 2 (``fig2_pair.png``): wings' Δp, body pressure and wakes at 4 m/s, without and with body
   (the UVLM pair: the quasi-steady models have no pressure field nor wake);
-- the Floquet table (``floquet.md``): multipliers beside the averaged eigenvalues.
+- the Floquet table (``floquet.md``): multipliers beside the averaged eigenvalues;
+- the lateral-directional modes (:mod:`insectdyn.study.lateral_report`): six degrees of freedom,
+  per speed and model, the body's effect, ``lateral_<pair>_<speed>ms.png``.
 
 Every number honest: a value from a trim that fell back to the averaged trim carries ``†`` (its
 note gives the periodic residual), a missing one is ``—`` (its note says why: no trim, solver
@@ -547,6 +549,10 @@ def write_paper_report(model: InsectModel, out: Path,
              "matched to it and its multiplier μ = exp(exponent); exponents in 1/T like λ⁺.", ""]
     for a in summaries:
         fl_md += floquet_markdown(members[a], floquet[a])
+    from insectdyn.study.lateral_report import lateral_section
+
+    lateral = lateral_section(members, pairs, speeds, out)
+    figures.update(lateral["figures"])
     fig2_notes: dict[str, str] = {}
     uvlm_pair = next((p for p in pairs if p[0]["aero"] == "uvlm"), None)
     if uvlm_pair is not None and "run" in (uvlm_pair[0]["state"], uvlm_pair[1]["state"]):
@@ -565,6 +571,7 @@ def write_paper_report(model: InsectModel, out: Path,
                        "tasks": [m["results"][s] for s in speeds] if m["state"] == "run"
                        else None} for a, m in members.items()},
         "table1": table1, "mode_shifts": shifts, "table2": table2, "floquet": floquet,
+        "lateral": lateral,
         "figures": figures, "fig2_notes": fig2_notes, "findings": findings,
         "assumed_inputs": assumed,
         "extra_sections": dict(extra_sections or {}),
@@ -629,6 +636,7 @@ def _report_markdown(summary: dict[str, Any], members, pairs, t1_md, t2_md, fl_m
                      + ("; " + "; ".join(summary["fig2_notes"].values())
                         if summary["fig2_notes"] else "") + ".")
     lines += ["", "## Floquet analysis", "", *fl_md[2:]]
+    lines += [summary["lateral"]["markdown"]]
     for title, text in summary["extra_sections"].items():
         lines += [f"## {title}", "", text.rstrip(), ""]
     lines += ["## Assumed inputs", "",

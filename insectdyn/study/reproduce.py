@@ -83,21 +83,28 @@ def resolution(aero: str, quick: bool = False, n_steps: int | None = None,
 
 
 def study_tasks(aero: str, speeds: Sequence[float], quick: bool = False,
-                n_steps: int | None = None, preset: str = "default") -> list[StudyTask]:
+                n_steps: int | None = None, preset: str = "default",
+                dof: int | None = None) -> list[StudyTask]:
     """The tasks of one wing model's study. ``preset="calibrated"`` is the wings' calibrated
     preset (``calibrated-qs`` for both ``qs`` and ``qs+body``: a with-body model starts from
-    its wings' preset, so that the body's effect is a prediction)."""
+    its wings' preset, so that the body's effect is a prediction). ``dof``: 6 adds the
+    six-degree-of-freedom analysis to every task, 4 leaves it out, ``None`` is the model's
+    default (:func:`~insectdyn.study.tasks.lateral_by_default`)."""
+    if dof not in (None, 4, 6):
+        raise ParameterError(f"dof: {dof!r}; allowed: 4, 6 (or None, the model's default)")
     steps, options = resolution(aero, quick, n_steps)
     name = "quick" if quick else "default"
     if preset == "calibrated":
         preset = f"calibrated-{aero.split('+')[0]}"
-    return [StudyTask(aero, float(s), steps, options, name, preset) for s in speeds]
+    lateral = None if dof is None else dof == 6
+    return [StudyTask(aero, float(s), steps, options, name, preset, lateral) for s in speeds]
 
 
 def run_study(model: InsectModel, out: str | Path, aero: str = "qs",
               speeds: Sequence[float] = SPEEDS, n_steps: int | None = None,
               progress: bool = True, executor: SerialExecutor | DaskExecutor | None = None,
-              quick: bool = False, preset: str = "default") -> dict[str, Any]:
+              quick: bool = False, preset: str = "default",
+              dof: int | None = None) -> dict[str, Any]:
     """Run (or resume) the study with one wing model and write its report into ``out``.
 
     Tasks finished earlier are read from ``out/tasks`` (:class:`TaskStore`), the others run on
@@ -105,9 +112,9 @@ def run_study(model: InsectModel, out: str | Path, aero: str = "qs",
     reused and computed tasks of this run go to ``out/run.json`` (not into ``results.json``,
     which a resumed run reproduces exactly). ``quick``: the coarse resolution of
     :func:`resolution` (its own task keys and manifest); ``preset``: the kinematics preset of
-    every task (:class:`StudyTask`)."""
+    every task (:class:`StudyTask`); ``dof``: with the lateral analysis (:func:`study_tasks`)."""
     out = Path(out)
-    tasks = study_tasks(aero, speeds, quick, n_steps, preset)
+    tasks = study_tasks(aero, speeds, quick, n_steps, preset, dof)
     first = tasks[0]
     store = TaskStore(out, study_manifest(model, aero, first.n_steps, dict(first.options),
                                           first.resolution), warn=_stderr)
@@ -138,7 +145,7 @@ def run_paper_study(model: InsectModel, out: str | Path,
                     n_steps: int | None = None, quick: bool = False, progress: bool = True,
                     executor: SerialExecutor | DaskExecutor | None = None,
                     extra_sections: Mapping[str, str] | None = None,
-                    preset: str = "default") -> dict[str, Any]:
+                    preset: str = "default", dof: int | None = None) -> dict[str, Any]:
     """The paper's study: every wing model of ``aeros`` (default: those of
     :data:`DEFAULT_MODELS` that are registered) in its own folder ``out/<aero>/``
     (:func:`run_study`), then the combined report of :mod:`insectdyn.study.report` in
@@ -147,7 +154,9 @@ def run_paper_study(model: InsectModel, out: str | Path,
     default one). ``extra_sections``: more report sections, {title: Markdown} (e.g. the trim
     sensitivity table), placed before the assumed inputs. ``preset``: ``"default"`` (the
     sourced kinematics) or ``"calibrated"`` (each wing model's preset fitted to the paper's
-    Table 1, ``insectdyn calibrate``), written into ``out/calibrated/``."""
+    Table 1, ``insectdyn calibrate``), written into ``out/calibrated/``. ``dof``: 6 runs the
+    six-degree-of-freedom analysis with every model (the lateral modes; by default only with
+    the quasi-steady ones, :func:`study_tasks`), 4 with none."""
     from insectdyn.study.report import write_paper_report
 
     if aeros is None:
@@ -161,8 +170,8 @@ def run_paper_study(model: InsectModel, out: str | Path,
     for aero in aeros:
         summaries[aero] = run_study(model, out / aero, aero=aero, speeds=speeds,
                                     n_steps=n_steps, progress=progress, executor=executor,
-                                    quick=quick, preset=preset)
-    tasks = {aero: study_tasks(aero, speeds, quick, n_steps, preset) for aero in aeros}
+                                    quick=quick, preset=preset, dof=dof)
+    tasks = {aero: study_tasks(aero, speeds, quick, n_steps, preset, dof) for aero in aeros}
     return write_paper_report(model, out, summaries, tasks, speeds, quick=quick,
                               extra_sections=extra_sections)
 

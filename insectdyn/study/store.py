@@ -153,8 +153,10 @@ class TaskStore:
             elif not (isinstance(data, dict) and isinstance(data.get("result"), dict)
                     and data.get("key") == task.key and "trim" in data["result"]):
                 why = "damaged (not a task file of this study: no key or result)"
-            elif data.get("manifest") != self.manifest or data.get("task") != task.spec():
+            elif data.get("manifest") != self.manifest:
                 why = _difference(data.get("manifest") or {}, self.manifest)
+            elif data.get("task") != task.spec():  # e.g. written before the lateral analysis
+                why = f"stale: task {data.get('task')}, this run {task.spec()}"
         if why is None:
             return data["result"]
         self.warn(f"{path}: {why}; recomputing it")

@@ -9,13 +9,14 @@ store's manifest, :mod:`insectdyn.study.store`).
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
 from insectdyn.aero import AeroModel, model_class
 from insectdyn.errors import ConvergenceError
-from insectdyn.flight.results import Progress, check_speed, no_progress
+from insectdyn.flight.results import Progress, TrimResult, check_speed, no_progress
 from insectdyn.flight.stability import floquet, stability
 from insectdyn.flight.trim import trim
 from insectdyn.kinematics.presets import kinematics_preset
@@ -33,7 +34,10 @@ class StudyTask:
     (``"default"``, ``"quick"``), part of the task's key so that results of two resolutions
     never share a file.; ``preset``: the kinematics preset
     (:func:`insectdyn.kinematics.presets.kinematics_preset`), ``"default"`` (sourced) or e.g.
-    ``"calibrated-qs"``."""
+    ``"calibrated-qs"``; ``lateral``: also the six-degree-of-freedom analysis (8×8 A⁺ and
+    monodromy with the lateral modes, :func:`insectdyn.flight.lateral.stability6`); ``None``
+    (the default) is the model's default, :func:`lateral_by_default` (the models with a
+    CasADi form only)."""
 
     aero: str
     speed: float
@@ -41,20 +45,31 @@ class StudyTask:
     options: tuple[tuple[str, Any], ...] = ()
     resolution: str = "default"
     preset: str = "default"
+    lateral: bool | None = None
+
+    def __post_init__(self) -> None:
+        if self.lateral is None:
+            object.__setattr__(self, "lateral", lateral_by_default(self.aero))
 
     @property
     def key(self) -> str:
         """File stem of the task's result, e.g. ``qs_1.00`` (``qs_1.00_quick`` at another
-        resolution than the default, ``qs_calibrated-qs_1.00`` with another preset)."""
+        resolution than the default, ``qs_calibrated-qs_1.00`` with another preset,
+        ``uvlm_1.00_6dof`` / ``qs_1.00_4dof`` with or without the lateral analysis where
+        that is not the model's default)."""
         tag = "" if self.resolution == "default" else f"_{self.resolution}"
         pre = "" if self.preset == "default" else f"{self.preset}_"
-        return f"{self.aero}_{pre}{self.speed:.2f}{tag}"
+        dof = "" if self.lateral == lateral_by_default(self.aero) else (
+            "_6dof" if self.lateral else "_4dof")
+        return f"{self.aero}_{pre}{self.speed:.2f}{tag}{dof}"
 
     def spec(self) -> dict[str, Any]:
         d = asdict(self)
         d["options"] = dict(self.options)
         if self.preset == "default":  # the specs of stores written before presets existed
             d.pop("preset")
+        if not self.lateral:  # ... and before the lateral analysis
+            d.pop("lateral")
         return d
 
     def aero_model(self, model: InsectModel) -> str | AeroModel:
@@ -63,6 +78,23 @@ class StudyTask:
         if not self.options:
             return self.aero
         return model_class(self.aero)(**dict(self.options)).bind(model)
+
+    def pair_model(self, model: InsectModel) -> str | AeroModel:
+        """Both wings, for the six-degree-of-freedom analysis: a model class with a
+        ``half_model`` option (the UVLM) gets ``half_model=False``, a fresh instance (a
+        stateful model's wake is its own)."""
+        cls = model_class(self.aero)
+        if "half_model" not in inspect.signature(cls.__init__).parameters:
+            return self.aero_model(model)
+        return cls(**dict(self.options), half_model=False).bind(model)
+
+
+def lateral_by_default(aero: str) -> bool:
+    """Whether the study runs the six-degree-of-freedom analysis of ``aero`` without being asked
+    (``insectdyn reproduce --dof 6``): for the models with a CasADi form, whose 8×8 A⁺ and
+    monodromy are one AD pass each (a few seconds a task); for the others (the UVLM: both
+    wings, 12 derivative and 16 monodromy simulations a task) it is opt-in."""
+    return model_class(aero).has_casadi_form
 
 
 def run_task(model: InsectModel, task: StudyTask,
@@ -114,10 +146,31 @@ def run_task(model: InsectModel, task: StudyTask,
             stage = "Floquet analysis"
             out["floquet"] = floquet(model, tr, aero=aero, averaged=st,
                                      progress=progress).to_dict()
+        if task.lateral:
+            out.update(run_lateral(model, task, tr, progress))
     except _FAILED as exc:
         out.setdefault("trim", no_trim())
         why = _why(exc) if stage == "periodic trim" else f"{stage} failed ({_why(exc)})"
         out["error"] = "; ".join(filter(None, [out.get("error"), why]))
+    return out
+
+
+def run_lateral(model: InsectModel, task: StudyTask, tr: TrimResult,
+                progress: Progress = no_progress) -> dict[str, Any]:
+    """The six-degree-of-freedom analysis at the trim ``tr`` of ``task``: ``stability6``
+    (``insectdyn.stability(..., dof=6)``'s ``to_dict``) and, at a periodic-orbit trim,
+    ``floquet6``; a solve that fails is ``lateral_error`` (the longitudinal results stand)."""
+    out: dict[str, Any] = {}
+    stage = "6-dof stability"
+    try:
+        st = stability(model, tr, aero=task.pair_model(model), dof=6, progress=progress)
+        out["stability6"] = st.to_dict()
+        if tr.method == "periodic":
+            stage = "6-dof Floquet analysis"
+            out["floquet6"] = floquet(model, tr, aero=task.pair_model(model), averaged=st,
+                                      progress=progress, dof=6).to_dict()
+    except _FAILED as exc:
+        out["lateral_error"] = f"{stage} failed ({_why(exc)})"
     return out
 
 
@@ -136,4 +189,4 @@ def no_trim() -> dict[str, Any]:
             "residual": math.inf, "converged": False, "method": "failed"}
 
 
-__all__ = ["StudyTask", "no_trim", "run_task"]
+__all__ = ["StudyTask", "lateral_by_default", "no_trim", "run_lateral", "run_task"]

@@ -342,3 +342,24 @@ def test_uvlm_pair_floquet_longitudinal_block_and_tumbling_orbit(hawkmoth, trims
     with pytest.raises(ConvergenceError, match="not periodic"):
         monodromy_fd(hawkmoth, dataclasses.replace(trims[1.0], n_steps=20),
                      UVLMAero(nc=2, ns=4, half_model=False))
+
+
+@pytest.mark.slow
+def test_uvlm_pair_floquet_at_the_uvlm_hover_orbit(hawkmoth):
+    """The 8×8 Floquet analysis of the UVLM's own periodic hover trim (default lattice 4 × 8,
+    40 steps; ~40 s): the monodromy by differences of simulate() converges with the step
+    (h = 1e-5 against 1e-6: 2.9e-7 relative, asserted 1e-5), its longitudinal block is the half
+    model's 4-dof monodromy at that orbit (asserted 1e-9) and the coupling blocks vanish
+    (8e-11, asserted 1e-9)."""
+    from insectdyn.aero.uvlm_model import UVLMAero
+    from insectdyn.flight.trim_numeric import floquet_numeric
+
+    tr = trim(hawkmoth, 0.0, aero=UVLMAero().bind(hawkmoth))
+    assert tr.converged and tr.method == "periodic"
+    fl = floquet(hawkmoth, tr, aero=UVLMAero(half_model=False).bind(hawkmoth), dof=6)
+    P = fl.monodromy
+    P6 = monodromy_fd(hawkmoth, tr, UVLMAero(half_model=False).bind(hawkmoth), rel_step=1e-6)
+    assert np.abs(P6 - P).max() <= 1e-5 * np.abs(P).max()
+    f4 = floquet_numeric(hawkmoth, tr, UVLMAero().bind(hawkmoth))
+    assert np.abs(P[np.ix_(LON, LON)] - f4.monodromy).max() <= 1e-9 * np.abs(f4.monodromy).max()
+    assert fl.coupling <= 1e-9

@@ -135,6 +135,72 @@ def test_quick_and_default_never_mix(tmp_path):
     assert study_tasks("qs", [0.0], quick=True)[0].options == ()  # qs takes no nc, ns
 
 
+def test_lateral_analysis_is_part_of_the_task_key_and_spec():
+    """The 6-dof analysis is the default of the models with a CasADi form and opt-in for the
+    UVLM (--dof 6); a task of another setting than the model's default has its own file, and
+    the UVLM's gets both wings."""
+    from insectdyn.model import load_model
+    from insectdyn.study.reproduce import study_tasks
+
+    qs, uvlm = study_tasks("qs", [1.0])[0], study_tasks("uvlm", [1.0], quick=True)[0]
+    assert (qs.lateral, qs.key, qs.spec()["lateral"]) == (True, "qs_1.00", True)
+    assert (uvlm.lateral, uvlm.key, "lateral" in uvlm.spec()) == (False, "uvlm_1.00_quick",
+                                                                  False)
+    uvlm6 = study_tasks("uvlm", [1.0], quick=True, dof=6)[0]
+    assert (uvlm6.lateral, uvlm6.key) == (True, "uvlm_1.00_quick_6dof")
+    assert study_tasks("qs", [1.0], dof=4)[0].key == "qs_1.00_4dof"
+    pair = uvlm6.pair_model(load_model(None, None))
+    assert isinstance(pair, UVLMAero) and (pair.nc, pair.ns, pair.half_model) == (2, 4, False)
+
+
+def test_quick_study_lateral_section(quick_study):
+    """The lateral-directional section: a table per model, the body effect, one lateral
+    figure per speed; its eigenvalues are those of a direct insectdyn.stability(dof=6) (and
+    its Floquet exponents those of insectdyn.floquet(dof=6)) at the task file's trim."""
+    import insectdyn
+    from insectdyn.flight.results import TrimResult
+    from insectdyn.model import load_model
+    from insectdyn.viz.lateral_figures import lateral_eigenvalues
+
+    data = json.loads((quick_study / "results.json").read_text())
+    report = (quick_study / "report.md").read_text()
+    assert report.index("## Floquet analysis") < report.index("## Lateral-directional modes") \
+        < report.index("## Assumed inputs")
+    assert "### Body effect, quasi-steady wings" in report
+    for s in (0, 1, 2, 3, 4):
+        name = data["figures"][f"lateral qs / qs+body {s} m/s"]
+        assert (quick_study / name).read_bytes()[:8] == PNG
+        assert f"]({name})" in report
+    model = load_model(None, None)
+    for aero in ("qs", "qs+body"):
+        files = _task_files(quick_study / aero)
+        for row in data["lateral"]["rows"][aero]:
+            r = files[f"{aero}_{row['u_e']:.2f}_quick"]
+            if row["mark"] == MISSING:
+                assert row["note"] and not row["modes"]
+                continue
+            tr = TrimResult.from_dict(r["trim"])
+            st = insectdyn.stability(model, tr, aero=aero, dof=6)
+            ours = lateral_eigenvalues({"dof": 6, "modes": [
+                {"eigenvalue": m["eigenvalue"], "normalised_by": "dPhi"} for m in row["modes"]]})
+            direct = lateral_eigenvalues(st)
+            assert len(ours) == len(direct) == 4
+            np.testing.assert_allclose(np.sort_complex(ours), np.sort_complex(direct),
+                                       rtol=0, atol=1e-10)
+            if row["u_e"] == 2.0 and row["mark"] == "":  # the Floquet side, at one speed
+                fl = insectdyn.floquet(model, tr, aero=aero, dof=6, averaged=st)
+                got = np.array([complex(*z) for z in row["floquet_antisymmetric"]])
+                np.testing.assert_allclose(
+                    got, np.array(fl.antisymmetric.exponents_per_period), rtol=0, atol=1e-10)
+    effect = data["lateral"]["body_effect"]["qs / qs+body"]
+    for e in effect:
+        if e["delta"] is not None:
+            assert e["delta"] == pytest.approx([e["with"][0] - e["without"][0],
+                                                e["with"][1] - e["without"][1]], abs=1e-15)
+    # at hover the body's loads vanish: every lateral mode unchanged
+    assert {e["effect"] for e in effect if e["u_e"] == 0.0} == {"unchanged"}
+
+
 def _lam(z):
     return [z.real, z.imag]
 
@@ -200,8 +266,21 @@ def test_marks_for_an_averaged_and_a_failed_trim(tmp_path, monkeypatch, hawkmoth
     shifts = summary["mode_shifts"]["qs / qs+body"]
     assert not [s for s in shifts if s["u_e"] == 2.0]  # no eigenvalues without a trim
     assert (out / "fig3_qs.png").read_bytes()[:8] == PNG
-    # the hook for more sections (e.g. the sensitivity table): before the assumed inputs
+    # the lateral section: † at the averaged trim (no 6-dof Floquet), — without a trim
+    lat = {r["u_e"]: r for r in summary["lateral"]["rows"]["qs"]}
+    assert lat[1.0]["mark"] == AVERAGED and lat[1.0]["modes"]
+    assert lat[1.0]["floquet_antisymmetric"] is None
+    assert lat[2.0]["mark"] == MISSING and not lat[2.0]["modes"]
     report = (out / "report.md").read_text()
+    section = report[report.index("## Lateral-directional modes"):]
+    for line in section.splitlines():  # every number at 1 m/s marked, none at 2 m/s
+        if line.startswith("| 1.0 |"):
+            assert AVERAGED in line, line
+        if line.startswith("| 2.0 |"):
+            assert line == f"| 2.0 | {MISSING} | {MISSING} | {MISSING} |", line
+    assert "lateral qs / qs+body 1 m/s" in summary["figures"]
+    assert "lateral qs / qs+body 2 m/s" not in summary["figures"]  # no trim of either
+    # the hook for more sections (e.g. the sensitivity table): before the assumed inputs
     assert report.index("## Trim sensitivity\n\n| input |") < report.index("## Assumed inputs")
 
 

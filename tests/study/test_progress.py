@@ -14,7 +14,10 @@ def test_qs_task_reports_trim_stability_and_floquet(hawkmoth):
     run_task(hawkmoth, StudyTask("qs", 1.0), progress=stages.append)
     assert stages[0] == "trim averaged (Newton, CasADi)"
     assert any(s.startswith("trim periodic: ") and "residual" in s for s in stages)
-    assert "stability columns (AD)" in stages and stages[-1] == "Floquet columns (AD monodromy)"
+    assert "stability columns (AD)" in stages and "Floquet columns (AD monodromy)" in stages
+    # then the six-degree-of-freedom analysis, the default of a model with a CasADi form
+    assert stages[-2:] == ["stability columns, 6 dof (AD)",
+                           "Floquet columns, 6 dof (AD monodromy)"]
 
 
 def test_numeric_solvers_report_evaluations_and_columns_unchanged(hawkmoth):
