@@ -186,8 +186,9 @@ def lateral_section(members: Mapping[str, dict[str, Any]], pairs, speeds: Sequen
         md += [f"### Body effect, {_pair_title(*pair)}", ""]
         known = [e for e in effect[key] if e["delta"] is not None]
         if not known:
-            md += [f"{MISSING} No speed with lateral modes of both members (the notes above say "
-                   "why).", ""]
+            why = "; ".join(f"`{m['aero']}` {m['state']}" for m in pair if m["state"] != "run")
+            md += [f"{MISSING} No speed with lateral modes of both members "
+                   f"({why or 'the notes above say why'}).", ""]
         else:
             md += ["| u_e m/s | mode | λ⁺ without | λ⁺ with | Δ (with − without) | body |",
                    "|---|---|---|---|---|---|"]
