@@ -81,6 +81,23 @@ def test_untrusted_task_files_are_named_and_recomputed(qs_copy, qs_reference, ca
     assert (qs / "results.json").read_bytes() == (qs_reference / "results.json").read_bytes()
 
 
+def test_task_file_without_the_lateral_analysis_is_recomputed(qs_copy, qs_reference, capsys):
+    """A qs task file written before the 6-dof analysis was a task's default (its spec has no
+    ``lateral``, its result no ``stability6``) is named stale and recomputed with it."""
+    root, qs = qs_copy
+    old = qs / "tasks" / "qs_1.00.json"
+    d = json.loads(old.read_text())
+    d["task"].pop("lateral")
+    for key in ("stability6", "floquet6"):
+        d["result"].pop(key)
+    old.write_text(json.dumps(d))
+    assert reproduce(root) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(old) in err[0] and "stale: task" in err[0]
+    assert _run_counts(qs) == {"tasks": 3, "reused": 2, "computed": 1}
+    assert (qs / "results.json").read_bytes() == (qs_reference / "results.json").read_bytes()
+
+
 def _foreign_params(tmp_path: Path) -> Path:
     """The packaged hawkmoth with another (assumed) air density: another model."""
     src = resources.files("insectdyn.data").joinpath("hawkmoth.toml").read_text()
