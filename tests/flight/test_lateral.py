@@ -347,7 +347,7 @@ def test_uvlm_pair_floquet_longitudinal_block_and_tumbling_orbit(hawkmoth, trims
 @pytest.mark.slow
 def test_uvlm_pair_floquet_at_the_uvlm_hover_orbit(hawkmoth):
     """The 8×8 Floquet analysis of the UVLM's own periodic hover trim (default lattice 4 × 8,
-    40 steps; ~40 s): the monodromy by differences of simulate() converges with the step
+    40 steps; ~35 s of CPU): the monodromy by differences of simulate() converges with the step
     (h = 1e-5 against 1e-6: 2.9e-7 relative, asserted 1e-5), its longitudinal block is the half
     model's 4-dof monodromy at that orbit (asserted 1e-9) and the coupling blocks vanish
     (8e-11, asserted 1e-9)."""
