@@ -11,7 +11,7 @@ per wing model pair the body's effect on each lateral mode, and one lateral eige
 per speed without (blue) and with (red) body (:func:`insectdyn.viz.lateral_figures.
 lateral_eigenvalue_map`, the style of the paper's Fig. 3).
 
-The marks are the report's (:func:`insectdyn.study.report.task_status`): ``†`` a value at the
+The marks are the report's (:func:`insectdyn.study.marks.task_status`): ``†`` a value at the
 averaged trim (the periodic-orbit trim did not converge; no Floquet analysis then), ``—`` no
 number, with the reason in the notes (no trim, a failed 6-dof solve, or a model run without the
 lateral analysis: ``insectdyn reproduce --dof 6``).
@@ -24,15 +24,10 @@ from pathlib import Path
 from typing import Any
 
 from insectdyn.flight.lateral import LATERAL, STATE_NAMES_6
-from insectdyn.study.report import (
-    AVERAGED,
-    MISSING,
-    NO_SHIFT,
-    _cfmt,
-    _complex,
-    _pair_title,
-    _status,
-)
+from insectdyn.study.marks import AVERAGED, MISSING, NO_SHIFT, pair_title
+from insectdyn.study.marks import as_complex as _complex
+from insectdyn.study.marks import format_complex as _cfmt
+from insectdyn.study.marks import member_status as _status
 
 _LATERAL_STATES = {STATE_NAMES_6[i] for i in LATERAL}
 
@@ -48,7 +43,7 @@ def lateral_modes(result: Mapping[str, Any] | None) -> list[dict[str, Any]]:
 
 
 def lateral_status(member: dict[str, Any], speed: float) -> dict[str, Any]:
-    """The task's mark and note (:func:`~insectdyn.study.report.task_status`) for its lateral
+    """The task's mark and note (:func:`~insectdyn.study.marks.task_status`) for its lateral
     numbers: ``—`` also where the trim stands but the 6-dof analysis is missing or failed."""
     st = dict(_status(member, speed))
     r = member["results"][speed]
@@ -86,7 +81,7 @@ def lateral_body_effect(rows0: list[dict[str, Any]], rows1: list[dict[str, Any]]
                         ) -> list[dict[str, Any]]:
     """Per speed and lateral mode (by name): λ⁺ without and with body, Δ = with − without and
     whether the body makes the mode more or less stable (the sign of Δ Re λ⁺; "unchanged"
-    below :data:`~insectdyn.study.report.NO_SHIFT` of |λ⁺|, the trims' tolerance level)."""
+    below :data:`~insectdyn.study.marks.NO_SHIFT` of |λ⁺|, the trims' tolerance level)."""
     out = []
     for r0, r1 in zip(rows0, rows1, strict=True):
         m0 = {m["name"]: _complex(m["eigenvalue"]) for m in r0["modes"]}
@@ -183,7 +178,7 @@ def lateral_section(members: Mapping[str, dict[str, Any]], pairs, speeds: Sequen
         key = f"{pair[0]['aero']} / {pair[1]['aero']}"
         effect[key] = lateral_body_effect(rows[pair[0]["aero"]], rows[pair[1]["aero"]])
         figures.update(_figures(pair, rows, speeds, out))
-        md += [f"### Body effect, {_pair_title(*pair)}", ""]
+        md += [f"### Body effect, {pair_title(*pair)}", ""]
         known = [e for e in effect[key] if e["delta"] is not None]
         if not known:
             why = "; ".join(f"`{m['aero']}` {m['state']}" for m in pair if m["state"] != "run")

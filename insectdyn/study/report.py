@@ -35,6 +35,16 @@ import numpy as np
 from insectdyn.aero import available_models, model_class
 from insectdyn.model.urdf import InsectModel
 from insectdyn.reference.paper import PAPER_TABLE1, PAPER_TABLE2
+from insectdyn.study.marks import (  # the marks and formats every section shares
+    AVERAGED,
+    MISSING,
+    NO_SHIFT,
+    task_status,
+)
+from insectdyn.study.marks import as_complex as _complex
+from insectdyn.study.marks import format_complex as _cfmt
+from insectdyn.study.marks import member_status as _status
+from insectdyn.study.marks import pair_title as _pair_title
 from insectdyn.study.store import write_atomic
 from insectdyn.study.tasks import StudyTask
 
@@ -61,41 +71,6 @@ NEARLY_UNCHANGED = 0.15
 its own Table 2 moves the slow subsidence by 13 % at 4 m/s (−0.1983 to −0.1722) against 30 % and
 39 % for the fast subsidence and the oscillatory mode's real part."""
 
-NO_SHIFT = 1e-3
-"""|Δλ| / |λ| below which the body does not move a mode measurably: no verdict on "more" or
-"less stable" (the real part's change is then at the level of the trims' tolerances)."""
-
-AVERAGED = "†"
-MISSING = "—"
-
-
-# --------------------------------------------------------------------------------------------
-# one task's trust: what its numbers may be shown as
-# --------------------------------------------------------------------------------------------
-
-
-def task_status(result: dict[str, Any] | None, why_missing: str = "") -> dict[str, Any]:
-    """{'mark': '' | '†' | '—', 'trim': periodic | averaged | none, 'note': why} of a task.
-
-    ``''``: converged periodic-orbit trim; ``'†'``: the periodic trim did not converge and the
-    numbers are the averaged trim's (the note gives the periodic residual); ``'—'``: no trim at
-    all (the note says why). A stability or Floquet solve that failed after a trim is named in
-    ``'note'`` as well (their cells are then ``—``)."""
-    if result is None:
-        return {"mark": MISSING, "trim": "none", "note": why_missing or "not run"}
-    t = result["trim"]
-    if not t.get("converged"):
-        return {"mark": MISSING, "trim": "none", "note": result.get("error") or "no trim"}
-    if "periodic_trim_failed" in result:
-        failed = result["periodic_trim_failed"]
-        if failed.get("error"):
-            why = f"periodic trim failed: {failed['error']}"
-        else:
-            why = f"periodic residual {failed['residual']:.1e}"
-        return {"mark": AVERAGED, "trim": "averaged", "note": f"averaged trim, {why}"}
-    note = "" if "stability" in result else (result.get("error") or "no stability")
-    return {"mark": "", "trim": t["method"], "note": note}
-
 
 def _value(result: dict[str, Any] | None, key: str) -> float | None:
     if result is None or not result["trim"].get("converged"):
@@ -118,15 +93,6 @@ def _num(x: float | None, mark: str = "", nd: int = 2, sign: bool = False) -> st
     return f"{x:+.{nd}f}{mark}" if sign else f"{x:.{nd}f}{mark}"
 
 
-def _complex(z: Any) -> complex:
-    return complex(*z) if isinstance(z, list | tuple) else complex(z)
-
-
-def _cfmt(z: Any, nd: int = 4) -> str:
-    z = _complex(z)
-    return f"{z.real:.{nd}f}" if abs(z.imag) < 1e-12 else f"{z.real:.{nd}f} ± {abs(z.imag):.{nd}f}i"
-
-
 # --------------------------------------------------------------------------------------------
 # the combined study's data
 # --------------------------------------------------------------------------------------------
@@ -142,11 +108,6 @@ def _member(aero: str, summaries: Mapping[str, dict[str, Any]],
     state = "not run (not in --aero)" if aero in available_models() else \
         "not registered in this insectdyn"
     return {"aero": aero, "state": state, "label": aero, "results": dict.fromkeys(speeds)}
-
-
-def _status(member: dict[str, Any], speed: float) -> dict[str, Any]:
-    why = "" if member["state"] == "run" else f"{member['aero']} {member['state']}"
-    return task_status(member["results"][speed], why)
 
 
 def table1_rows(without: dict[str, Any], with_: dict[str, Any],
@@ -249,10 +210,6 @@ def floquet_rows(member: dict[str, Any], speeds: Sequence[float]) -> list[dict[s
 # --------------------------------------------------------------------------------------------
 # Markdown
 # --------------------------------------------------------------------------------------------
-
-
-def _pair_title(without: dict[str, Any], with_: dict[str, Any]) -> str:
-    return f"{without['label']} wings: `{without['aero']}` without, `{with_['aero']}` with body"
 
 
 def _notes(pair: tuple[dict[str, Any], dict[str, Any]], speeds: Sequence[float]) -> list[str]:
