@@ -14,7 +14,9 @@ their task files as read back) and writes into the study folder:
 - Table 2 (``table2_pairs.md``): eigenvectors at 4 m/s without and with body, beside the paper's;
 - Fig. 2 (``fig2_pair.png``): wings' Δp, body pressure and wakes at 4 m/s, without and with body
   (the UVLM pair: the quasi-steady models have no pressure field nor wake);
-- the Floquet table (``floquet.md``): multipliers beside the averaged eigenvalues.
+- the Floquet table (``floquet.md``): multipliers beside the averaged eigenvalues;
+- the lateral-directional modes (:mod:`insectdyn.study.lateral_report`): six degrees of freedom,
+  per speed and model, the body's effect, ``lateral_<pair>_<speed>ms.png``.
 
 Every number honest: a value from a trim that fell back to the averaged trim carries ``†`` (its
 note gives the periodic residual), a missing one is ``—`` (its note says why: no trim, solver
@@ -33,6 +35,16 @@ import numpy as np
 from insectdyn.aero import available_models, model_class
 from insectdyn.model.urdf import InsectModel
 from insectdyn.reference.paper import PAPER_TABLE1, PAPER_TABLE2
+from insectdyn.study.marks import (  # the marks and formats every section shares
+    AVERAGED,
+    MISSING,
+    NO_SHIFT,
+    task_status,
+)
+from insectdyn.study.marks import as_complex as _complex
+from insectdyn.study.marks import format_complex as _cfmt
+from insectdyn.study.marks import member_status as _status
+from insectdyn.study.marks import pair_title as _pair_title
 from insectdyn.study.store import write_atomic
 from insectdyn.study.tasks import StudyTask
 
@@ -59,41 +71,6 @@ NEARLY_UNCHANGED = 0.15
 its own Table 2 moves the slow subsidence by 13 % at 4 m/s (−0.1983 to −0.1722) against 30 % and
 39 % for the fast subsidence and the oscillatory mode's real part."""
 
-NO_SHIFT = 1e-3
-"""|Δλ| / |λ| below which the body does not move a mode measurably: no verdict on "more" or
-"less stable" (the real part's change is then at the level of the trims' tolerances)."""
-
-AVERAGED = "†"
-MISSING = "—"
-
-
-# --------------------------------------------------------------------------------------------
-# one task's trust: what its numbers may be shown as
-# --------------------------------------------------------------------------------------------
-
-
-def task_status(result: dict[str, Any] | None, why_missing: str = "") -> dict[str, Any]:
-    """{'mark': '' | '†' | '—', 'trim': periodic | averaged | none, 'note': why} of a task.
-
-    ``''``: converged periodic-orbit trim; ``'†'``: the periodic trim did not converge and the
-    numbers are the averaged trim's (the note gives the periodic residual); ``'—'``: no trim at
-    all (the note says why). A stability or Floquet solve that failed after a trim is named in
-    ``'note'`` as well (their cells are then ``—``)."""
-    if result is None:
-        return {"mark": MISSING, "trim": "none", "note": why_missing or "not run"}
-    t = result["trim"]
-    if not t.get("converged"):
-        return {"mark": MISSING, "trim": "none", "note": result.get("error") or "no trim"}
-    if "periodic_trim_failed" in result:
-        failed = result["periodic_trim_failed"]
-        if failed.get("error"):
-            why = f"periodic trim failed: {failed['error']}"
-        else:
-            why = f"periodic residual {failed['residual']:.1e}"
-        return {"mark": AVERAGED, "trim": "averaged", "note": f"averaged trim, {why}"}
-    note = "" if "stability" in result else (result.get("error") or "no stability")
-    return {"mark": "", "trim": t["method"], "note": note}
-
 
 def _value(result: dict[str, Any] | None, key: str) -> float | None:
     if result is None or not result["trim"].get("converged"):
@@ -116,15 +93,6 @@ def _num(x: float | None, mark: str = "", nd: int = 2, sign: bool = False) -> st
     return f"{x:+.{nd}f}{mark}" if sign else f"{x:.{nd}f}{mark}"
 
 
-def _complex(z: Any) -> complex:
-    return complex(*z) if isinstance(z, list | tuple) else complex(z)
-
-
-def _cfmt(z: Any, nd: int = 4) -> str:
-    z = _complex(z)
-    return f"{z.real:.{nd}f}" if abs(z.imag) < 1e-12 else f"{z.real:.{nd}f} ± {abs(z.imag):.{nd}f}i"
-
-
 # --------------------------------------------------------------------------------------------
 # the combined study's data
 # --------------------------------------------------------------------------------------------
@@ -140,11 +108,6 @@ def _member(aero: str, summaries: Mapping[str, dict[str, Any]],
     state = "not run (not in --aero)" if aero in available_models() else \
         "not registered in this insectdyn"
     return {"aero": aero, "state": state, "label": aero, "results": dict.fromkeys(speeds)}
-
-
-def _status(member: dict[str, Any], speed: float) -> dict[str, Any]:
-    why = "" if member["state"] == "run" else f"{member['aero']} {member['state']}"
-    return task_status(member["results"][speed], why)
 
 
 def table1_rows(without: dict[str, Any], with_: dict[str, Any],
@@ -247,10 +210,6 @@ def floquet_rows(member: dict[str, Any], speeds: Sequence[float]) -> list[dict[s
 # --------------------------------------------------------------------------------------------
 # Markdown
 # --------------------------------------------------------------------------------------------
-
-
-def _pair_title(without: dict[str, Any], with_: dict[str, Any]) -> str:
-    return f"{without['label']} wings: `{without['aero']}` without, `{with_['aero']}` with body"
 
 
 def _notes(pair: tuple[dict[str, Any], dict[str, Any]], speeds: Sequence[float]) -> list[str]:
@@ -549,6 +508,10 @@ def write_paper_report(model: InsectModel, out: Path,
              "matched to it and its multiplier μ = exp(exponent); exponents in 1/T like λ⁺.", ""]
     for a in summaries:
         fl_md += floquet_markdown(members[a], floquet[a])
+    from insectdyn.study.lateral_report import lateral_section
+
+    lateral = lateral_section(members, pairs, speeds, out)
+    figures.update(lateral["figures"])
     fig2_notes: dict[str, str] = {}
     uvlm_pair = next((p for p in pairs if p[0]["aero"] == "uvlm"), None)
     if uvlm_pair is not None and "run" in (uvlm_pair[0]["state"], uvlm_pair[1]["state"]):
@@ -567,6 +530,7 @@ def write_paper_report(model: InsectModel, out: Path,
                        "tasks": [m["results"][s] for s in speeds] if m["state"] == "run"
                        else None} for a, m in members.items()},
         "table1": table1, "mode_shifts": shifts, "table2": table2, "floquet": floquet,
+        "lateral": lateral,
         "figures": figures, "fig2_notes": fig2_notes, "findings": findings,
         "assumed_inputs": assumed,
         "extra_sections": dict(extra_sections or {}),
@@ -632,6 +596,7 @@ def _report_markdown(summary: dict[str, Any], members, pairs, t1_md, t2_md, fl_m
                      + ("; " + "; ".join(summary["fig2_notes"].values())
                         if summary["fig2_notes"] else "") + ".")
     lines += ["", "## Floquet analysis", "", *fl_md[2:]]
+    lines += [summary["lateral"]["markdown"]]
     for title, text in summary["extra_sections"].items():
         lines += [f"## {title}", "", text.rstrip(), ""]
     lines += ["## Assumed inputs", "",
