@@ -26,6 +26,7 @@ uvlm+body (wing force and moment, the body's own force and pitching moment).
 Usage::
 
     NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/body_panel.py [--coupled] [--means]
+    ... --coupled --mesh 32x20 --mesh 24x16:line   (only these body meshes)
 
 Wall-clock medians; numba compilation is excluded by a warm-up call of everything.
 """
@@ -198,7 +199,11 @@ def tethered(model, kin, aero, speed: float, n_per: int, n_cycles: int):
     return np.array(times), wing / n_per, body / n_per
 
 
-def coupled() -> None:
+_MESHES = ((12, 8, "doublet"), (24, 16, "doublet"), (32, 20, "doublet"), (40, 24, "doublet"),
+           (24, 16, "line"))
+
+
+def coupled(meshes=_MESHES) -> None:
     import insectdyn
     from insectdyn.aero.coupled import CoupledUVLMBody
     from insectdyn.aero.uvlm_model import UVLMAero
@@ -215,8 +220,7 @@ def coupled() -> None:
     print("uvlm+body                       ms/step  ratio  body-on-wing  wing+wake-on-body  "
           "solve  pressure  body-on-wake  push-out  | body F_x, F_z (mN), M_y (uN m), "
           "3rd wingbeat mean")
-    for na, nc, wp in ((12, 8, "doublet"), (24, 16, "doublet"), (32, 20, "doublet"),
-                       (40, 24, "doublet"), (24, 16, "line")):
+    for na, nc, wp in meshes:
         cb = CoupledUVLMBody(n_axial=na, n_circ=nc, wake_potential=wp).bind(model)
         tethered(model, kin, cb, 4.0, 10, 1)  # warm-up
         cb.coupling.timings.clear()
@@ -255,7 +259,11 @@ def means() -> None:
 
 if __name__ == "__main__":
     if "--coupled" in sys.argv:
-        coupled()
+        # --mesh 32x20 (repeatable; "32x20:line" for the line integral): only those body meshes
+        sel = [b.split(":") for a, b in zip(sys.argv, sys.argv[1:], strict=False)
+               if a == "--mesh"]
+        coupled(tuple((*map(int, m[0].split("x")), m[1] if len(m) > 1 else "doublet")
+                      for m in sel) or _MESHES)
     elif "--means" in sys.argv:
         means()
     else:

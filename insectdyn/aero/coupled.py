@@ -83,7 +83,7 @@ from insectdyn.aero.uvlm_model import UVLMAero
 from insectdyn.errors import ParameterError, StepRejected
 from insectdyn.validation import require_int_range
 
-__all__ = ["WAKE_POTENTIALS", "BodyCoupling", "CoupledUVLMBody", "ring_potential_matrix",
+__all__ = ["WAKE_BLOCK", "WAKE_POTENTIALS", "WAKE_THETA", "BodyCoupling", "CoupledUVLMBody", "ring_potential_matrix",
            "sheet_potential", "wake_potential_doublet", "wake_potential_line"]
 
 _RESIDUAL_TOL = 1e-10
@@ -144,49 +144,133 @@ def ring_potential_matrix(points: np.ndarray, grid: np.ndarray, sign: float = 1.
                                          bool(mirror))
 
 
-@njit(cache=True, parallel=True)
-def _sheet_potential_sum(points, g, gamma, fac, cen, area, far2):
-    """Σ_rings fac Γ Ω at each point; rings with |P - c|² > far2 (per ring) as point doublets
-    Ω = A·(P - c)/|P - c|³ (A the vector area, c the centroid)."""
+@njit(cache=True, inline="always")
+def _tri_parts(a, b, c):
+    """Numerator and denominator of van Oosterom & Strackee's tan(Ω/2) of the triangle with
+    corner offsets a, b, c (x, y, z, length each): Ω = -2 atan2(num, den) (panel_kernels)."""
+    num = (a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
+           + a[2] * (b[0] * c[1] - b[1] * c[0]))
+    den = (a[3] * b[3] * c[3] + (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) * c[3]
+           + (a[0] * c[0] + a[1] * c[1] + a[2] * c[2]) * b[3]
+           + (b[0] * c[0] + b[1] * c[1] + b[2] * c[2]) * a[3])
+    return num, den
+
+
+@njit(cache=True, inline="always")
+def _quad_omega(a, b, c, d):
+    """Solid angle of the ring a, b, c, d (corner offsets and lengths): the triangles (a, b, c)
+    and (a, c, d); with both denominators positive (each half-angle in (-π/2, π/2)) their sum
+    is one atan2 of the product of the two complex numbers den + i num."""
+    n1, d1 = _tri_parts(a, b, c)
+    n2, d2 = _tri_parts(a, c, d)
+    if d1 > 0.0 and d2 > 0.0:
+        return -2.0 * math.atan2(n1 * d2 + d1 * n2, d1 * d2 - n1 * n2)
+    return -2.0 * (math.atan2(n1, d1) + math.atan2(n2, d2))
+
+
+@njit(cache=True)
+def _block_moments(g, gamma, cen, area, kr, kc):
+    """Per block of ``kr`` x ``kc`` rings of a sheet: centre C (mean ring centroid), radius
+    (farthest block vertex from C), dipole moment M = Σ Γ A and first moment
+    Q_kl = Σ Γ A_k (c - C)_l (A the ring's vector area, c its centroid)."""
     nr, ns = gamma.shape
+    br, bc = (nr + kr - 1) // kr, (ns + kc - 1) // kc
+    C = np.zeros((br, bc, 3))
+    rad = np.zeros((br, bc))
+    M = np.zeros((br, bc, 3))
+    Q = np.zeros((br, bc, 3, 3))
+    for bi in range(br):
+        i0, i1 = bi * kr, min(nr, (bi + 1) * kr)
+        for bj in range(bc):
+            j0, j1 = bj * kc, min(ns, (bj + 1) * kc)
+            for i in range(i0, i1):
+                for j in range(j0, j1):
+                    C[bi, bj] += cen[i, j]
+            C[bi, bj] /= (i1 - i0) * (j1 - j0)
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
+                    d = g[i, j] - C[bi, bj]
+                    rad[bi, bj] = max(rad[bi, bj], math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2))
+            for i in range(i0, i1):
+                for j in range(j0, j1):
+                    d = cen[i, j] - C[bi, bj]
+                    for k in range(3):
+                        ga = gamma[i, j] * area[i, j, k]
+                        M[bi, bj, k] += ga
+                        for m in range(3):
+                            Q[bi, bj, k, m] += ga * d[m]
+    return C, rad, M, Q
+
+
+@njit(cache=True, parallel=True)
+def _sheet_potential_sum(points, g, gamma, fac, kr, kc, C, open2, M, Q):
+    """Σ_rings fac Γ Ω at each point: exact solid angles of the rings of every block whose
+    centre is within sqrt(open2) of the point, the block's multipole beyond (to the first
+    moment: Ω = M·d/r³ - tr Q/r³ + 3 dᵀQd/r⁵, d = P - C, r = |d|)."""
+    nr, ns = gamma.shape
+    br, bc = open2.shape
     out = np.zeros(points.shape[0])
     for m in prange(points.shape[0]):
         p = points[m]
+        buf = np.empty((kr + 1, kc + 1, 4))
         acc = 0.0
-        for i in range(nr):
-            for j in range(ns):
-                dx, dy, dz = p[0] - cen[i, j, 0], p[1] - cen[i, j, 1], p[2] - cen[i, j, 2]
+        for bi in range(br):
+            for bj in range(bc):
+                dx, dy, dz = p[0] - C[bi, bj, 0], p[1] - C[bi, bj, 1], p[2] - C[bi, bj, 2]
                 d2 = dx * dx + dy * dy + dz * dz
-                if d2 > far2[i, j]:
-                    om = (area[i, j, 0] * dx + area[i, j, 1] * dy + area[i, j, 2] * dz) / (
+                if d2 > open2[bi, bj]:
+                    q = Q[bi, bj]
+                    dqd = (dx * (q[0, 0] * dx + q[0, 1] * dy + q[0, 2] * dz)
+                           + dy * (q[1, 0] * dx + q[1, 1] * dy + q[1, 2] * dz)
+                           + dz * (q[2, 0] * dx + q[2, 1] * dy + q[2, 2] * dz))
+                    md = M[bi, bj, 0] * dx + M[bi, bj, 1] * dy + M[bi, bj, 2] * dz
+                    acc += (md - q[0, 0] - q[1, 1] - q[2, 2] + 3.0 * dqd / d2) / (
                         d2 * math.sqrt(d2))
-                else:
-                    om = _ring_omega(p, g, i, j, 1.0)
-                acc += gamma[i, j] * om
+                else:  # exact: corner offsets and lengths once per vertex of the block
+                    i0, j0 = bi * kr, bj * kc
+                    i1, j1 = min(nr, i0 + kr), min(ns, j0 + kc)
+                    for i in range(i0, i1 + 1):
+                        for j in range(j0, j1 + 1):
+                            x, y, z = g[i, j, 0] - p[0], g[i, j, 1] - p[1], g[i, j, 2] - p[2]
+                            v = buf[i - i0, j - j0]
+                            v[0], v[1], v[2], v[3] = x, y, z, math.sqrt(x * x + y * y + z * z)
+                    for i in range(i1 - i0):
+                        for j in range(j1 - j0):
+                            acc += gamma[i0 + i, j0 + j] * _quad_omega(
+                                buf[i, j], buf[i + 1, j], buf[i + 1, j + 1], buf[i, j + 1])
         out[m] = fac * acc
     return out
 
 
+#: Wake blocks of the sheet potential's multipole (rows x columns of rings) and the opening
+#: criterion θ: a block is one multipole where the point is farther than radius/θ from its
+#: centre; the error against the exact solid angles is measured in
+#: tests/aero/test_coupled.py and docs/validation/panel.md sec. 5.
+WAKE_BLOCK = (4, 4)
+WAKE_THETA = 0.25
+
+
 def sheet_potential(points: np.ndarray, grid: np.ndarray, gamma: np.ndarray, sign: float = 1.0,
-                    mirror: bool = False, far_field: float | None = None) -> np.ndarray:
+                    mirror: bool = False, theta: float | None = None,
+                    block: tuple[int, int] = WAKE_BLOCK) -> np.ndarray:
     """Direct doublet (solid-angle) potential ``(m,)`` of a ring sheet with circulations
     ``gamma`` ``(R, S)`` (or of its image): the reference of the line integral of eq. 10.
-    ``far_field``: rings farther than that many ring diameters are point doublets (their
-    error is of order (diameter / distance)², as the body panels' far field,
-    :data:`insectdyn.aero.panel_kernels.FAR_FIELD`); None: every ring exact."""
+    ``theta``: blocks of ``block`` rings seen from a point farther than their radius / θ
+    are one multipole (dipole and first moment of the ring dipoles A Γ, so the error is of
+    order θ² of the block's potential); None: every ring exact."""
     g = np.array(grid, dtype=float)
     if mirror:
         g[..., 1] *= -1.0
     c0, c1, c2, c3 = g[:-1, :-1], g[1:, :-1], g[1:, 1:], g[:-1, 1:]  # circulation order
-    d1, d2 = c2 - c0, c3 - c1
-    area = 0.5 * np.cross(d1, d2)
+    area = 0.5 * np.cross(c2 - c0, c3 - c1)
     cen = 0.25 * (c0 + c1 + c2 + c3)
-    diam2 = np.maximum((d1 * d1).sum(-1), (d2 * d2).sum(-1))
-    far2 = np.full(diam2.shape, np.inf) if far_field is None else far_field**2 * diam2
+    gam = np.ascontiguousarray(gamma, dtype=float)
+    kr, kc = (int(block[0]), int(block[1])) if theta is not None else gam.shape
+    C, rad, M, Q = _block_moments(g, gam, cen, area, max(kr, 1), max(kc, 1))
+    open2 = np.full(rad.shape, np.inf) if theta is None else (rad / theta) ** 2
     fac = sign * (1.0 if mirror else -1.0) / _FOUR_PI  # the image circulates the other way
     pts = np.ascontiguousarray(points, dtype=float)
-    return _sheet_potential_sum(pts, g, np.ascontiguousarray(gamma, dtype=float), fac, cen,
-                                area, far2)
+    return _sheet_potential_sum(pts, g, gam, fac, max(kr, 1), max(kc, 1), C, open2, M, Q)
 
 
 @njit(cache=True, inline="always")
@@ -237,17 +321,17 @@ def _gauss_ray(n: int, length: float) -> tuple[np.ndarray, np.ndarray]:
     return s, w * 2 * length / (1 - xi) ** 2
 
 
-def wake_potential_doublet(points: np.ndarray, surfaces, symmetry: bool) -> np.ndarray:
+def wake_potential_doublet(points: np.ndarray, surfaces, symmetry: bool,
+                           theta: float | None = WAKE_THETA) -> np.ndarray:
     """Wake potential ``(m,)`` at ``points`` as the direct solid-angle potential of the wakes'
-    doublet sheets (and images), :func:`sheet_potential`, rings beyond ``FAR_FIELD`` diameters
-    as point doublets."""
+    doublet sheets (and images), :func:`sheet_potential`, blocks of :data:`WAKE_BLOCK` rings
+    as multipoles beyond the opening criterion ``theta`` (default :data:`WAKE_THETA`)."""
     out = np.zeros(len(points))
     for s in surfaces:
         if s.n_rows > 0:
             for mirror in (False, True) if symmetry else (False,):
                 out += sheet_potential(points, s.wake_verts[: s.n_rows + 1],
-                                       s.wake_gamma[: s.n_rows], s.sign, mirror,
-                                       pk.FAR_FIELD)
+                                       s.wake_gamma[: s.n_rows], s.sign, mirror, theta)
     return out
 
 
@@ -418,8 +502,12 @@ class BodyCoupling:
         u_src_b = np.einsum("ijk,j->ik", vs, sigma)
         b_w = b_w - np.einsum("ik,ik->i", u_src_b, nb)
         tic = self._tick("body-on-wing", tic)
-        # wings' bound rings (and images) and wakes on the body collocation points
-        xc = mesh.centroids @ R.T + p
+        # wings' bound rings (and images) and wakes on the body collocation points; in the
+        # half model their potential is symmetric in y, so it is needed, and the body rows
+        # solved, at one panel of each mirror pair only (PanelBody.half_system)
+        half = body.half_system() if symmetry else None
+        rows = slice(None) if half is None else half[0]
+        xc = mesh.centroids[rows] @ R.T + p
         a_bw = np.concatenate([_bound_potential(xc, s, symmetry) for s in surfaces], axis=1)
         if self.wake_potential == "doublet":
             phi_w = wake_potential_doublet(xc, surfaces, symmetry)
@@ -428,9 +516,15 @@ class BodyCoupling:
                                         self.length, self.core_sq)
         tic = self._tick("wing-and-wake-on-body", tic)
         S, D = body.influence_matrices
-        rhs_b = -(S @ sigma) - phi_w
-        mu0 = lu_solve(body._lu, rhs_b)
-        Z = lu_solve(body._lu, a_bw)
+        s_sigma = S @ sigma
+        if half is None:
+            expand = slice(None)
+            mu0 = lu_solve(body._lu, -s_sigma - phi_w)
+            Z = lu_solve(body._lu, a_bw)
+        else:  # the sources' part for any σ on the whole body, the symmetric rest halved
+            _, expand, lu_h = half
+            mu0 = lu_solve(body._lu, -s_sigma) - lu_solve(lu_h, phi_w)[expand]
+            Z = lu_solve(lu_h, a_bw)[expand]
         a_wb[clip] = 0.0
         b_w[clip] = 0.0
         a = a_ww - a_wb @ Z
@@ -439,19 +533,20 @@ class BodyCoupling:
         gam, _ = kernels.solve_dense(np.ascontiguousarray(a),
                                      np.ascontiguousarray(b_w - a_wb @ mu0))
         mu = mu0 - Z @ gam
-        # residual of the whole system (both block rows), relative
+        extra = (a_bw @ gam + phi_w)[expand]  # the wings' and wakes' potential, every panel
+        # residual of the whole system (both block rows, every body row), relative
         a_full = a_ww.copy()
         a_full[clip] = 0.0
         a_full[clip, np.flatnonzero(clip)] = 1.0
         r_w = a_full @ gam + a_wb @ mu - b_w
-        r_b = a_bw @ gam + D @ mu - rhs_b
-        scale = max(np.abs(b_w).max(), np.abs(rhs_b).max(), 1e-300)
+        r_b = D @ mu + s_sigma + extra
+        scale = max(np.abs(b_w).max(), np.abs(s_sigma + phi_w[expand]).max(), 1e-300)
         self.residual = float(max(np.abs(r_w).max(), np.abs(r_b).max()) / scale)
         if not (np.isfinite(self.residual) and self.residual <= _RESIDUAL_TOL):
             raise StepRejected(f"t = {t:.6g} s: wing-body solve failed, relative residual "
                                f"{self.residual:.3g} (allowed {_RESIDUAL_TOL})")
         self.sigma, self.mu = sigma, mu
-        self.extra_potential = a_bw @ gam + phi_w
+        self.extra_potential = extra
         self.u_wing = (u_src_b + np.einsum("ijk,j->ik", vd, mu)) @ R.T
         self._tick("solve", tic)
         return gam

@@ -94,6 +94,7 @@ class PanelBody:
         self._S = S
         self._D = D
         self._lu = lu_factor(D, check_finite=True)
+        self._half = None  # the symmetric half system (built on first use, half_system)
         self._nb, self._gw = _gradient_operator(mesh)
         # generalised normals of unit translations and rotations about the origin
         self._g6 = np.hstack([mesh.normals, np.cross(mesh.centroids, mesh.normals)])
@@ -104,6 +105,32 @@ class PanelBody:
         """(S, D): unit source and doublet potentials of every panel (columns) at every
         collocation point (rows, inside limit), the blocks of a joint wing-body system."""
         return self._S, self._D
+
+    def half_system(self):
+        """The Dirichlet rows reduced by the mesh's mirror symmetry in y = 0, or None if the
+        mesh is not symmetric (:func:`mirror_panels`).
+
+        A potential field that is symmetric in y (the image wing and wakes of a half model)
+        gives a symmetric μ: μ_j = μ_j' for a panel j and its mirror j'.  The unknowns are
+        then one μ per mirror orbit and the rows those of one representative panel each:
+        ``D_h = D[rep] E`` with ``E`` (n, n_h) the 0/1 expansion ``μ = μ_h[orbit]`` (so
+        ``D_h[a, b] = D[rep_a, j] + D[rep_a, j']``), the exact reduction of the full system.
+        Returns ``(rep, orbit, lu_h)``: representative panels ``(n_h,)``, the orbit of every
+        panel ``(n,)`` and the LU factor of ``D_h``, built once."""
+        if self._half is None:
+            mirror = mirror_panels(self.mesh)
+            if mirror is None:
+                self._half = False
+            else:
+                n = self.mesh.n_panels
+                rep = np.flatnonzero(np.arange(n) <= mirror)
+                orbit = np.empty(n, dtype=np.int64)
+                orbit[rep] = np.arange(len(rep))
+                orbit[mirror[rep]] = np.arange(len(rep))
+                D_h = np.zeros((len(rep), len(rep)))
+                np.add.at(D_h.T, orbit, self._D[rep].T)  # D[rep] @ E, E the expansion
+                self._half = (rep, orbit, lu_factor(D_h, check_finite=True))
+        return self._half or None
 
     def solve_mu(self, sigma: np.ndarray, extra_potential: np.ndarray | None = None):
         """Doublet strengths from the Dirichlet condition (eq. 3, 5) for sources ``sigma``
@@ -257,6 +284,24 @@ class PanelBodyState:
         h2 = self._t[-1] - self._t[-2]
         return ((2 * h1 + h2) / (h1 * (h1 + h2)) * mu - (h1 + h2) / (h1 * h2) * self._mu[-1]
                 + h1 / (h2 * (h1 + h2)) * self._mu[-2])
+
+
+def mirror_panels(mesh: SurfaceMesh, rtol: float = 1e-9) -> np.ndarray | None:
+    """Index ``(n,)`` of each panel's mirror image in the plane y = 0 (itself for a panel the
+    plane cuts in two halves), or None if the mesh is not mirror symmetric: every panel's
+    mirrored corners must match another panel's corners within ``rtol`` of the body size."""
+    from scipy.spatial import cKDTree
+
+    flip = np.array([1.0, -1.0, 1.0])
+    tol = rtol * float(np.ptp(mesh.vertices, axis=0).max())
+    dist, k = cKDTree(mesh.centroids).query(mesh.centroids * flip)
+    if dist.max() > tol or np.any(k[k] != np.arange(mesh.n_panels)):
+        return None
+    mc = mesh.corners * flip  # each mirrored corner must be one of the partner's corners
+    gap = np.linalg.norm(mc[:, :, None, :] - mesh.corners[k][:, None, :, :], axis=-1)
+    if gap.min(axis=2).max() > tol or np.abs(mesh.normals * flip - mesh.normals[k]).max() > 1e-9:
+        return None
+    return k
 
 
 def _points(points) -> np.ndarray:
