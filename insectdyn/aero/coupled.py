@@ -83,8 +83,9 @@ from insectdyn.aero.uvlm_model import UVLMAero
 from insectdyn.errors import ParameterError, StepRejected
 from insectdyn.validation import require_int_range
 
-__all__ = ["WAKE_BLOCK", "WAKE_POTENTIALS", "WAKE_THETA", "BodyCoupling", "CoupledUVLMBody", "ring_potential_matrix",
-           "sheet_potential", "wake_potential_doublet", "wake_potential_line"]
+__all__ = ["WAKE_BLOCK", "WAKE_POTENTIALS", "BodyCoupling", "CoupledUVLMBody",
+           "ring_potential_matrix", "sheet_potential", "wake_potential_doublet",
+           "wake_potential_line"]
 
 _RESIDUAL_TOL = 1e-10
 #: How the body sees the wakes' potential (module doc): the direct solid-angle potential of the
@@ -96,54 +97,6 @@ _FOUR_PI = 4.0 * np.pi
 # ---------------------------------------------------------------------------------------------
 # potentials of vortex-ring sheets
 # ---------------------------------------------------------------------------------------------
-@njit(cache=True, inline="always")
-def _tri(p, ax, ay, az, bx, by, bz, cx, cy, cz):
-    """Solid angle at p of the triangle a, b, c (positive on the side of (b-a)x(c-a))."""
-    x1, y1, z1 = ax - p[0], ay - p[1], az - p[2]
-    x2, y2, z2 = bx - p[0], by - p[1], bz - p[2]
-    x3, y3, z3 = cx - p[0], cy - p[1], cz - p[2]
-    return pk._tri_omega(x1, y1, z1, math.sqrt(x1 * x1 + y1 * y1 + z1 * z1),
-                         x2, y2, z2, math.sqrt(x2 * x2 + y2 * y2 + z2 * z2),
-                         x3, y3, z3, math.sqrt(x3 * x3 + y3 * y3 + z3 * z3))
-
-
-@njit(cache=True, inline="always")
-def _ring_omega(p, g, i, j, ys):
-    """Solid angle at p of ring (i, j) of grid g, corners (i,j) (i+1,j) (i+1,j+1) (i,j+1)
-    (the circulation order of a ring of sign +1), y mirrored by ys; two triangles."""
-    ax, ay, az = g[i, j, 0], ys * g[i, j, 1], g[i, j, 2]
-    bx, by, bz = g[i + 1, j, 0], ys * g[i + 1, j, 1], g[i + 1, j, 2]
-    cx, cy, cz = g[i + 1, j + 1, 0], ys * g[i + 1, j + 1, 1], g[i + 1, j + 1, 2]
-    dx, dy, dz = g[i, j + 1, 0], ys * g[i, j + 1, 1], g[i, j + 1, 2]
-    return (_tri(p, ax, ay, az, bx, by, bz, cx, cy, cz)
-            + _tri(p, ax, ay, az, cx, cy, cz, dx, dy, dz))
-
-
-@njit(cache=True, parallel=True)
-def _ring_potential_matrix(points, grid, mirror):
-    nr, ns = grid.shape[0] - 1, grid.shape[1] - 1
-    out = np.empty((points.shape[0], nr * ns))
-    ysign = -1.0 if mirror else 1.0
-    fac = (1.0 if mirror else -1.0) / (4.0 * np.pi)  # the image ring circulates the other way
-    for m in prange(points.shape[0]):
-        for i in range(nr):
-            for j in range(ns):
-                out[m, i * ns + j] = fac * _ring_omega(points[m], grid, i, j, ysign)
-    return out
-
-
-def ring_potential_matrix(points: np.ndarray, grid: np.ndarray, sign: float = 1.0,
-                          mirror: bool = False) -> np.ndarray:
-    """Potential ``(m, R*S)`` at ``points`` of the unit-circulation rings of a ring grid
-    ``(R+1, S+1, 3)`` (or of their images in y = 0): exact, ``φ = -Γ Ω / 4π`` with Ω the
-    signed solid angle of the ring (K&P sec. 10.4.2, the vortex ring equals a doublet panel of
-    strength Γ); its gradient is the Biot--Savart velocity of the ring of
-    :func:`insectdyn.aero.kernels.ring_influence_matrix` with the same ``sign``."""
-    pts = np.ascontiguousarray(points, dtype=float)
-    return sign * _ring_potential_matrix(pts, np.ascontiguousarray(grid, dtype=float),
-                                         bool(mirror))
-
-
 @njit(cache=True, inline="always")
 def _tri_parts(a, b, c):
     """Numerator and denominator of van Oosterom & Strackee's tan(Ω/2) of the triangle with
@@ -166,6 +119,39 @@ def _quad_omega(a, b, c, d):
     if d1 > 0.0 and d2 > 0.0:
         return -2.0 * math.atan2(n1 * d2 + d1 * n2, d1 * d2 - n1 * n2)
     return -2.0 * (math.atan2(n1, d1) + math.atan2(n2, d2))
+
+
+@njit(cache=True, parallel=True)
+def _ring_potential_matrix(points, grid, mirror):
+    nr, ns = grid.shape[0] - 1, grid.shape[1] - 1
+    out = np.empty((points.shape[0], nr * ns))
+    ysign = -1.0 if mirror else 1.0
+    fac = (1.0 if mirror else -1.0) / (4.0 * np.pi)  # the image ring circulates the other way
+    for m in prange(points.shape[0]):
+        p = points[m]
+        buf = np.empty((nr + 1, ns + 1, 4))  # corner offsets and lengths, once per vertex
+        for i in range(nr + 1):
+            for j in range(ns + 1):
+                x, y, z = grid[i, j, 0] - p[0], ysign * grid[i, j, 1] - p[1], grid[i, j, 2] - p[2]
+                v = buf[i, j]
+                v[0], v[1], v[2], v[3] = x, y, z, math.sqrt(x * x + y * y + z * z)
+        for i in range(nr):
+            for j in range(ns):
+                out[m, i * ns + j] = fac * _quad_omega(buf[i, j], buf[i + 1, j],
+                                                       buf[i + 1, j + 1], buf[i, j + 1])
+    return out
+
+
+def ring_potential_matrix(points: np.ndarray, grid: np.ndarray, sign: float = 1.0,
+                          mirror: bool = False) -> np.ndarray:
+    """Potential ``(m, R*S)`` at ``points`` of the unit-circulation rings of a ring grid
+    ``(R+1, S+1, 3)`` (or of their images in y = 0): exact, ``φ = -Γ Ω / 4π`` with Ω the
+    signed solid angle of the ring (K&P sec. 10.4.2, the vortex ring equals a doublet panel of
+    strength Γ); its gradient is the Biot--Savart velocity of the ring of
+    :func:`insectdyn.aero.kernels.ring_influence_matrix` with the same ``sign``."""
+    pts = np.ascontiguousarray(points, dtype=float)
+    return sign * _ring_potential_matrix(pts, np.ascontiguousarray(grid, dtype=float),
+                                         bool(mirror))
 
 
 @njit(cache=True)
@@ -242,12 +228,11 @@ def _sheet_potential_sum(points, g, gamma, fac, kr, kc, C, open2, M, Q):
     return out
 
 
-#: Wake blocks of the sheet potential's multipole (rows x columns of rings) and the opening
-#: criterion θ: a block is one multipole where the point is farther than radius/θ from its
-#: centre; the error against the exact solid angles is measured in
-#: tests/aero/test_coupled.py and docs/validation/panel.md sec. 5.
+#: Blocks (rows x columns of rings) of the sheet potential's optional multipole; its error
+#: against the exact solid angles, against the opening criterion θ, is measured in
+#: docs/validation/panel.md sec. 5 (second order: too slow to converge to pay at the
+#: hawkmoth's wake, so the coupled model uses the exact sum).
 WAKE_BLOCK = (4, 4)
-WAKE_THETA = 0.25
 
 
 def sheet_potential(points: np.ndarray, grid: np.ndarray, gamma: np.ndarray, sign: float = 1.0,
@@ -322,10 +307,10 @@ def _gauss_ray(n: int, length: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def wake_potential_doublet(points: np.ndarray, surfaces, symmetry: bool,
-                           theta: float | None = WAKE_THETA) -> np.ndarray:
+                           theta: float | None = None) -> np.ndarray:
     """Wake potential ``(m,)`` at ``points`` as the direct solid-angle potential of the wakes'
-    doublet sheets (and images), :func:`sheet_potential`, blocks of :data:`WAKE_BLOCK` rings
-    as multipoles beyond the opening criterion ``theta`` (default :data:`WAKE_THETA`)."""
+    doublet sheets (and images), :func:`sheet_potential`: exact, or with ``theta`` blocks of
+    :data:`WAKE_BLOCK` rings as multipoles beyond that opening criterion."""
     out = np.zeros(len(points))
     for s in surfaces:
         if s.n_rows > 0:
@@ -492,8 +477,7 @@ class BodyCoupling:
         normals = np.concatenate([s.normals for s in surfaces])
         xb, nb = self.to_body(colloc), normals @ R
         clip = self.inside(xb)
-        clip |= np.concatenate([self.inside(self.to_body(_corners(s))).reshape(-1, 4).any(axis=1)
-                                for s in surfaces])
+        clip |= np.concatenate([_corners_inside(s, self) for s in surfaces])
         self.n_clipped += int(clip.sum())
         self.clipped = [clip[o:o + s.n] for s, o in
                         zip(surfaces, np.cumsum([0] + [s.n for s in surfaces]), strict=False)]
@@ -556,7 +540,8 @@ class BodyCoupling:
         state to ``t``."""
         tic = time.perf_counter()
         _, _, v, om = self.pose
-        self.result = self.state.step(t, v, om, extra_potential=self.extra_potential)
+        self.result = self.state.step(t, v, om, extra_potential=self.extra_potential,
+                                      mu=self.mu)
         self.sigma, self.mu = self.result.sigma, self.result.mu
         self.sigma_prev, self.mu_prev, self.pose_prev = self.sigma, self.mu, self.pose
         self._tick("pressure", tic)
@@ -568,11 +553,12 @@ class BodyCoupling:
         return now
 
 
-def _corners(s: _Surface) -> np.ndarray:
-    """Per panel, whether any of its 4 lattice corners (at the pose) lies inside: (n, 4, 3)."""
-    c = s.lattice.corners @ s.R.T + s.p
-    quad = np.stack([c[:-1, :-1], c[:-1, 1:], c[1:, 1:], c[1:, :-1]], axis=2)
-    return quad.reshape(-1, 3)
+def _corners_inside(s: _Surface, c: BodyCoupling) -> np.ndarray:
+    """Per panel of a lattice, whether any of its 4 corners (at the pose) lies inside the
+    body: ``(n,)``; each lattice corner tested once."""
+    cor = s.lattice.corners
+    ins = c.inside(c.to_body(cor.reshape(-1, 3) @ s.R.T + s.p)).reshape(cor.shape[:2])
+    return (ins[:-1, :-1] | ins[:-1, 1:] | ins[1:, 1:] | ins[1:, :-1]).ravel()
 
 
 def _bound_potential(xc: np.ndarray, s: _Surface, symmetry: bool) -> np.ndarray:
@@ -692,7 +678,7 @@ class CoupledUVLMBody(UVLMAero):
         if self.wings:
             super().commit(t, q, v)
             return
-        c.extra_potential = np.zeros(self.panel_body.mesh.n_panels)
+        c.extra_potential, c.mu = np.zeros(self.panel_body.mesh.n_panels), None  # solved there
         c.pressure(t)
         self._t_prev, self._wrench_prev = self._t_last, self._wrench
         self._t_last = t

@@ -253,10 +253,13 @@ class PanelBodyState:
         self._mu: list[np.ndarray] = []
 
     def step(self, t: float, v_body_b, omega_b=(0.0, 0.0, 0.0),
-             extra_potential: np.ndarray | None = None) -> PanelResult:
+             extra_potential: np.ndarray | None = None,
+             mu: np.ndarray | None = None) -> PanelResult:
         """Solve at time ``t`` for the body velocity ``v_body_b`` (its origin relative to the
         still air, body axes) and angular velocity ``omega_b``; ``extra_potential`` ``(n,)`` is
-        the potential induced at the collocation points by other elements (wings, wakes).
+        the potential induced at the collocation points by other elements (wings, wakes);
+        ``mu``: the doublets of these sources and ``extra_potential`` if a joint solve has them
+        already (then not solved again).
 
         Other elements enter through their potential only: Φ_i = 0 holds for the total
         potential, so σ = n·v_b stays the Neumann condition (eq. 2) and the outer surface
@@ -269,7 +272,7 @@ class PanelBodyState:
         b = self.body
         vb = b.body_velocity(_vec3("v_body_b", v_body_b), _vec3("omega_b", omega_b))
         sigma = np.einsum("ij,ij->i", b.mesh.normals, vb)
-        mu = b.solve_mu(sigma, extra_potential)
+        mu = b.solve_mu(sigma, extra_potential) if mu is None else b._strengths(sigma, mu)[1]
         dmu = self._dmu_dt(float(t), mu)
         self._t = (self._t + [float(t)])[-2:]
         self._mu = (self._mu + [mu])[-2:]
