@@ -26,7 +26,8 @@ uvlm+body (wing force and moment, the body's own force and pitching moment).
 Usage::
 
     NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/body_panel.py [--coupled] [--means]
-    ... --coupled --mesh 32x20 --mesh 24x16:line   (only these body meshes)
+    ... --coupled --mesh 32x20 --mesh 24x16:line --mesh 32x20:0.25   (only these rows;
+        a number after the colon: the wake multipole's opening criterion wake_theta)
 
 Wall-clock medians; numba compilation is excluded by a warm-up call of everything.
 """
@@ -185,6 +186,8 @@ def tethered(model, kin, aero, speed: float, n_per: int, n_cycles: int):
     times, wing, body = [], np.zeros(6), np.zeros(6)
     for k in range(n_per * n_cycles):
         t = k * dt
+        if k == n_per * (n_cycles - 1) and hasattr(aero, "coupling"):
+            aero.coupling.timings.clear()  # the breakdown of the last wingbeat
         q, v, _ = full_state(model, np.r_[vel * t, quat], v_b, kin.evaluate(t))
         t0 = time.perf_counter()
         aero.commit(t, q, v)
@@ -200,7 +203,7 @@ def tethered(model, kin, aero, speed: float, n_per: int, n_cycles: int):
 
 
 _MESHES = ((12, 8, "doublet"), (24, 16, "doublet"), (32, 20, "doublet"), (40, 24, "doublet"),
-           (24, 16, "line"))
+           (24, 16, "line"), (32, 20, "0.25"))
 
 
 def coupled(meshes=_MESHES) -> None:
@@ -213,27 +216,30 @@ def coupled(meshes=_MESHES) -> None:
     last = slice(2 * NPER, 3 * NPER)
     uv = UVLMAero().bind(model)
     tethered(model, kin, uv, 4.0, NPER, 1)  # warm-up
-    tu, wu, _ = tethered(model, kin, uv, 4.0, NPER, 3)
-    t_uvlm = float(np.median(tu[last]))
-    print(f"uvlm half model 4x8, 3rd wingbeat (wake {uv.solver.wake_size()} rings): "
-          f"{t_uvlm * 1e3:.2f} ms/step")
-    print("uvlm+body                       ms/step  ratio  body-on-wing  wing+wake-on-body  "
-          "solve  pressure  body-on-wake  push-out  | body F_x, F_z (mN), M_y (uN m), "
-          "3rd wingbeat mean")
+    print("uvlm half model 4x8, 3rd wingbeat, measured again before each row (the machine is "
+          "shared)")
+    print("uvlm+body                       uvlm ms  ms/step  ratio  body-on-wing  "
+          "wing+wake-on-body  solve  pressure  body-on-wake  push-out  | body F_x, F_z (mN), "
+          "M_y (uN m), 3rd wingbeat mean")
     for na, nc, wp in meshes:
-        cb = CoupledUVLMBody(n_axial=na, n_circ=nc, wake_potential=wp).bind(model)
+        tu, _, _ = tethered(model, kin, uv, 4.0, NPER, 3)
+        t_uvlm = float(np.median(tu[last]))
+        theta = None if wp in ("doublet", "line") else float(wp)  # a number: wake_theta
+        cb = CoupledUVLMBody(n_axial=na, n_circ=nc, wake_theta=theta,
+                             wake_potential="doublet" if theta else wp).bind(model)
         tethered(model, kin, cb, 4.0, 10, 1)  # warm-up
-        cb.coupling.timings.clear()
         tc, _, wb = tethered(model, kin, cb, 4.0, NPER, 3)
         t_c = float(np.median(tc[last]))
-        tm = {k: v / len(tc) * 1e3 for k, v in cb.coupling.timings.items()}
+        tm = {k: v / NPER * 1e3 for k, v in cb.coupling.timings.items()}
         print(f"  {na:>2}x{nc:<2} {cb.panel_body.mesh.n_panels:>4} panels, {wp:<7}: "
-              f"{t_c * 1e3:7.2f}  {t_c / t_uvlm:5.2f}  {tm['body-on-wing']:8.2f}  "
+              f"{t_uvlm * 1e3:7.2f}  {t_c * 1e3:7.2f}  {t_c / t_uvlm:5.2f}  "
+              f"{tm['body-on-wing']:8.2f}  "
               f"{tm['wing-and-wake-on-body']:12.2f}  {tm['solve']:9.2f}  {tm['pressure']:6.2f}"
               f"  {tm.get('body-on-wake', 0.0):9.2f}  {tm.get('push-out', 0.0):8.2f}"
               f"   | {wb[0] * 1e3:8.4f} {wb[2] * 1e3:8.4f} {wb[4] * 1e6:9.3f}"
               f"   (pushes {cb.coupling.n_pushed}, clipped {cb.coupling.n_clipped})")
-    print("  (breakdown: mean ms per step over the three wingbeats)")
+    print(f"  (breakdown: mean ms per step over the 3rd wingbeat; 0.25: wake_theta=0.25; "
+          f"uvlm wake {uv.solver.wake_size()} rings)")
 
 
 def means() -> None:

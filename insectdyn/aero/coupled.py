@@ -81,9 +81,9 @@ from insectdyn.aero.uvlm.surfaces import _Surface
 from insectdyn.aero.uvlm.wake import _pack_vertices, _velocity
 from insectdyn.aero.uvlm_model import UVLMAero
 from insectdyn.errors import ParameterError, StepRejected
-from insectdyn.validation import require_int_range
+from insectdyn.validation import require_int_range, require_range
 
-__all__ = ["WAKE_BLOCK", "WAKE_POTENTIALS", "BodyCoupling", "CoupledUVLMBody",
+__all__ = ["BODY_THETA", "WAKE_BLOCK", "WAKE_POTENTIALS", "BodyCoupling", "CoupledUVLMBody",
            "ring_potential_matrix", "sheet_potential", "wake_potential_doublet",
            "wake_potential_line"]
 
@@ -233,6 +233,11 @@ def _sheet_potential_sum(points, g, gamma, fac, kr, kc, C, open2, M, Q):
 #: docs/validation/panel.md sec. 5 (second order: too slow to converge to pay at the
 #: hawkmoth's wake, so the coupled model uses the exact sum).
 WAKE_BLOCK = (4, 4)
+#: Opening criterion of the body's panel clusters for its velocity at the wake vertices
+#: (PanelBody.induced_velocity): the error, 3e-4 of the largest body-induced velocity at
+#: wake-like points, is that of the per-panel far field it replaces (docs/validation/panel.md
+#: sec. 5, tests/aero/test_panel.py).
+BODY_THETA = 0.1
 
 
 def sheet_potential(points: np.ndarray, grid: np.ndarray, gamma: np.ndarray, sign: float = 1.0,
@@ -365,6 +370,11 @@ def wake_potential_line(points: np.ndarray, surfaces, t: float, options, symmetr
     return phi
 
 
+def _theta(name: str, value: float | None) -> float | None:
+    """An opening criterion: None (exact) or a number in (0, 1]."""
+    return None if value is None else require_range(name, value, 0.0, 1.0, lo_open=True)
+
+
 # ---------------------------------------------------------------------------------------------
 # the body in the UVLM
 # ---------------------------------------------------------------------------------------------
@@ -380,7 +390,8 @@ class BodyCoupling:
     """
 
     def __init__(self, body: PanelBody, rho: float, n_gauss: int, length: float,
-                 push_offset: float, wake_potential: str = "doublet"):
+                 push_offset: float, wake_potential: str = "doublet",
+                 wake_theta: float | None = None):
         self.body = body
         self.state = body.unsteady(rho=rho)
         self.n_gauss = require_int_range("n_gauss", n_gauss, 2, 200)
@@ -391,6 +402,7 @@ class BodyCoupling:
             raise ParameterError(f"wake_potential: {wake_potential!r}; allowed: "
                                  f"{', '.join(WAKE_POTENTIALS)}")
         self.wake_potential = wake_potential
+        self.wake_theta = _theta("wake_theta", wake_theta)
         m = body.mesh
         self._lo = m.vertices.min(axis=0)
         self._hi = m.vertices.max(axis=0)
@@ -435,7 +447,7 @@ class BodyCoupling:
         tic = time.perf_counter()
         R = self.pose_prev[0]
         xb = self.to_body(x, self.pose_prev)
-        u = self.body.induced_velocity(xb, self.sigma_prev, self.mu_prev) @ R.T
+        u = self.body.induced_velocity(xb, self.sigma_prev, self.mu_prev, BODY_THETA) @ R.T
         self._tick("body-on-wake", tic)
         return u
 
@@ -494,7 +506,7 @@ class BodyCoupling:
         xc = mesh.centroids[rows] @ R.T + p
         a_bw = np.concatenate([_bound_potential(xc, s, symmetry) for s in surfaces], axis=1)
         if self.wake_potential == "doublet":
-            phi_w = wake_potential_doublet(xc, surfaces, symmetry)
+            phi_w = wake_potential_doublet(xc, surfaces, symmetry, self.wake_theta)
         else:
             phi_w = wake_potential_line(xc, surfaces, t, options, symmetry, self.n_gauss,
                                         self.length, self.core_sq)
@@ -611,6 +623,10 @@ class CoupledUVLMBody(UVLMAero):
             integral of the (cored) wake velocity (module doc, docs/validation/panel.md sec. 5).
         wings: False: the body alone in the coupled model's frames and time march (no lattice;
             a check against the panel method's own entry points).
+        wake_theta: None (default): the wakes' doublet potential exact; a value in (0, 1]:
+            blocks of :data:`WAKE_BLOCK` wake rings as multipoles beyond that opening
+            criterion (:func:`sheet_potential`; faster, with the error measured in
+            docs/validation/panel.md sec. 5).
 
     The wrench on joint 1 is the body's (about the body origin, body frame); the wing joints
     carry the wings' as in :class:`UVLMAero`.  ``coupling`` (:class:`BodyCoupling`) holds the
@@ -626,7 +642,8 @@ class CoupledUVLMBody(UVLMAero):
     def __init__(self, nc: int = 4, ns: int = 8, options=None, half_model: bool = True,
                  record_frames: bool = False, n_axial: int = 32, n_circ: int = 20,
                  mesh: SurfaceMesh | None = None, n_gauss: int = 16,
-                 wake_potential: str = "doublet", wings: bool = True):
+                 wake_potential: str = "doublet", wings: bool = True,
+                 wake_theta: float | None = None):
         super().__init__(nc, ns, options, half_model, record_frames)
         self.n_axial = require_int_range("n_axial", n_axial, 4, 400)
         self.n_circ = require_int_range("n_circ", n_circ, 4, 400)
@@ -636,6 +653,7 @@ class CoupledUVLMBody(UVLMAero):
             raise ParameterError(f"wake_potential: {wake_potential!r}; allowed: "
                                  f"{', '.join(WAKE_POTENTIALS)}")
         self.wake_potential = wake_potential
+        self.wake_theta = _theta("wake_theta", wake_theta)
         self.wings = bool(wings)
         self.panel_body: PanelBody | None = None
         self.coupling: BodyCoupling | None = None
@@ -660,7 +678,7 @@ class CoupledUVLMBody(UVLMAero):
         offset = float(np.median(self.panel_body.mesh.diameters))
         self.coupling = BodyCoupling(self.panel_body, self.options.rho, self.n_gauss,
                                      float(np.max(pf.y) - np.min(pf.y)), offset,
-                                     self.wake_potential)
+                                     self.wake_potential, self.wake_theta)
         return _CoupledSolver(self.lattices, self.options, self.half_model, self.coupling)
 
     def _body_pose(self, q: np.ndarray, v: np.ndarray):

@@ -95,6 +95,7 @@ class PanelBody:
         self._D = D
         self._lu = lu_factor(D, check_finite=True)
         self._half = None  # the symmetric half system (built on first use, half_system)
+        self._clusters = _clusters(mesh)
         self._nb, self._gw = _gradient_operator(mesh)
         # generalised normals of unit translations and rotations about the origin
         self._g6 = np.hstack([mesh.normals, np.cross(mesh.centroids, mesh.normals)])
@@ -217,9 +218,18 @@ class PanelBody:
             out.append(a)
         return out[0], out[1]
 
-    def induced_velocity(self, points, sigma, mu) -> np.ndarray:
-        """Velocity ``(m, 3)`` induced at ``points`` by the body's sources and doublets."""
-        return pk.induced_velocity(_points(points), *self._strengths(sigma, mu), *self._geo)
+    def induced_velocity(self, points, sigma, mu, theta: float | None = None) -> np.ndarray:
+        """Velocity ``(m, 3)`` induced at ``points`` by the body's sources and doublets;
+        ``theta``: clusters of about :data:`CLUSTER_SIZE` panels seen from a point farther
+        than their radius / θ act through their multipole
+        (:func:`insectdyn.aero.panel_kernels.induced_velocity_clustered`, error of order θ²
+        of their velocity)."""
+        pts, (sigma, mu) = _points(points), self._strengths(sigma, mu)
+        if theta is None:
+            return pk.induced_velocity(pts, sigma, mu, *self._geo)
+        order, starts, C, rad = self._clusters
+        return pk.induced_velocity_clustered(pts, sigma, mu, *self._geo, order, starts, C,
+                                             (rad / theta) ** 2)
 
     def induced_potential(self, points, sigma, mu) -> np.ndarray:
         """Potential ``(m,)`` induced at ``points`` (off the surface) by the body's panels."""
@@ -287,6 +297,31 @@ class PanelBodyState:
         h2 = self._t[-1] - self._t[-2]
         return ((2 * h1 + h2) / (h1 * (h1 + h2)) * mu - (h1 + h2) / (h1 * h2) * self._mu[-1]
                 + h1 / (h2 * (h1 + h2)) * self._mu[-2])
+
+
+#: Panels per cluster of the body's multipole (PanelBody.induced_velocity): at most this many.
+CLUSTER_SIZE = 32
+
+
+def _clusters(mesh: SurfaceMesh, size: int = CLUSTER_SIZE):
+    """Panels grouped by recursive bisection of their centroids at the median of the longest
+    extent, until a group has at most ``size``: the panel order ``(n,)``, group starts
+    ``(k+1,)``, centres (mean centroid) ``(k, 3)`` and radii (farthest corner) ``(k,)``."""
+    groups, todo = [], [np.arange(mesh.n_panels)]
+    while todo:
+        g = todo.pop()
+        if len(g) <= size:
+            groups.append(g)
+            continue
+        c = mesh.centroids[g]
+        ax = int(np.argmax(np.ptp(c, axis=0)))
+        k = np.argsort(c[:, ax], kind="stable")
+        todo += [g[k[: len(g) // 2]], g[k[len(g) // 2:]]]
+    centres = np.array([mesh.centroids[g].mean(axis=0) for g in groups])
+    rad = np.array([np.linalg.norm(mesh.corners[g] - c, axis=-1).max()
+                    for g, c in zip(groups, centres, strict=True)])
+    starts = np.cumsum([0] + [len(g) for g in groups]).astype(np.int64)
+    return np.concatenate(groups).astype(np.int64), starts, centres, rad
 
 
 def mirror_panels(mesh: SurfaceMesh, rtol: float = 1e-9) -> np.ndarray | None:

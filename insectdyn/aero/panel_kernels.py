@@ -232,3 +232,94 @@ def induced_potential(points, sigma, mu, cor, nc, n, cen, area, diam):
                 acc += sigma[j] * s + mu[j] * d
         out[i] = acc
     return out
+
+
+@njit(cache=True)
+def cluster_moments(sigma, mu, order, starts, n, cen, area, C):
+    """Per cluster k (panels ``order[starts[k]:starts[k+1]]``, centre ``C[k]``): source
+    monopole q = Σ σA, source dipole p = Σ σA δ, doublet dipole m = Σ μA n and its first
+    moment Q_ij = Σ μA n_i δ_j (δ = c - C, c the panel centroid)."""
+    nk = len(starts) - 1
+    q = np.zeros(nk)
+    p = np.zeros((nk, 3))
+    m = np.zeros((nk, 3))
+    Q = np.zeros((nk, 3, 3))
+    for k in range(nk):
+        for t in range(starts[k], starts[k + 1]):
+            j = order[t]
+            sa, ma = sigma[j] * area[j], mu[j] * area[j]
+            q[k] += sa
+            for i in range(3):
+                d = cen[j, i] - C[k, i]
+                p[k, i] += sa * d
+                m[k, i] += ma * n[j, i]
+                for l in range(3):
+                    Q[k, i, l] += ma * n[j, i] * (cen[j, l] - C[k, l])
+    return q, p, m, Q
+
+
+@njit(cache=True, parallel=True)
+def induced_velocity_clustered(points, sigma, mu, cor, nc, n, cen, area, diam, order, starts,
+                               C, open2):
+    """:func:`induced_velocity` with the panels grouped in clusters: a cluster whose centre is
+    farther than ``sqrt(open2[k])`` from the point acts through its multipole (monopole and
+    dipole of the sources, dipole and first moment of the doublets; error of order θ² of the
+    cluster's velocity, θ = radius / distance), the panels of the nearer ones one by one."""
+    q, pm, mm, Q = cluster_moments(sigma, mu, order, starts, n, cen, area, C)
+    m = points.shape[0]
+    out = np.zeros((m, 3))
+    far2 = (FAR_FIELD * diam) ** 2
+    for i in prange(m):
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        vs = np.empty(3)
+        vd = np.empty(3)
+        ux = uy = uz = 0.0
+        for k in range(len(starts) - 1):
+            dx, dy, dz = px - C[k, 0], py - C[k, 1], pz - C[k, 2]
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 > open2[k]:
+                inv2 = 1.0 / d2
+                inv3 = inv2 / (np.sqrt(d2) * _FOUR_PI)
+                # sources: (q d/r³ - (p/r³ - 3 (p·d) d/r⁵)) / 4π
+                pd = pm[k, 0] * dx + pm[k, 1] * dy + pm[k, 2] * dz
+                a = (q[k] + 3.0 * pd * inv2) * inv3
+                ux += a * dx - pm[k, 0] * inv3
+                uy += a * dy - pm[k, 1] * inv3
+                uz += a * dz - pm[k, 2] * inv3
+                # doublets: -(M/r³ - 3 (M·d) d/r⁵ + 3 tr Q d/r⁵ + 3 (Q+Qᵀ) d/r⁵
+                #             - 15 (dᵀQd) d/r⁷) / 4π, the gradient of the potential
+                #             -(M·d/r³ - tr Q/r³ + 3 dᵀQd/r⁵) / 4π
+                qk = Q[k]
+                s0 = (qk[0, 0] + qk[0, 0]) * dx + (qk[0, 1] + qk[1, 0]) * dy + (
+                    qk[0, 2] + qk[2, 0]) * dz
+                s1 = (qk[1, 0] + qk[0, 1]) * dx + (qk[1, 1] + qk[1, 1]) * dy + (
+                    qk[1, 2] + qk[2, 1]) * dz
+                s2 = (qk[2, 0] + qk[0, 2]) * dx + (qk[2, 1] + qk[1, 2]) * dy + (
+                    qk[2, 2] + qk[2, 2]) * dz
+                dqd = 0.5 * (dx * s0 + dy * s1 + dz * s2)
+                md = mm[k, 0] * dx + mm[k, 1] * dy + mm[k, 2] * dz
+                tr = qk[0, 0] + qk[1, 1] + qk[2, 2]
+                b = (-3.0 * md + 3.0 * tr - 15.0 * dqd * inv2) * inv2
+                ux -= (mm[k, 0] + b * dx + 3.0 * s0 * inv2) * inv3
+                uy -= (mm[k, 1] + b * dy + 3.0 * s1 * inv2) * inv3
+                uz -= (mm[k, 2] + b * dz + 3.0 * s2 * inv2) * inv3
+                continue
+            for t in range(starts[k], starts[k + 1]):
+                j = order[t]
+                dx, dy, dz = px - cen[j, 0], py - cen[j, 1], pz - cen[j, 2]
+                d2 = dx * dx + dy * dy + dz * dz
+                if d2 > far2[j]:
+                    inv = 1.0 / np.sqrt(d2)
+                    f = area[j] * inv * inv * inv / _FOUR_PI
+                    nd = 3.0 * (n[j, 0] * dx + n[j, 1] * dy + n[j, 2] * dz) * inv * inv
+                    fs, fm = sigma[j] * f, -mu[j] * f
+                    ux += fs * dx + fm * (n[j, 0] - nd * dx)
+                    uy += fs * dy + fm * (n[j, 1] - nd * dy)
+                    uz += fs * dz + fm * (n[j, 2] - nd * dz)
+                else:
+                    panel_velocity_exact(points[i], cor[j], nc[j], n[j], vs, vd)
+                    ux += sigma[j] * vs[0] + mu[j] * vd[0]
+                    uy += sigma[j] * vs[1] + mu[j] * vd[1]
+                    uz += sigma[j] * vs[2] + mu[j] * vd[2]
+        out[i, 0], out[i, 1], out[i, 2] = ux, uy, uz
+    return out

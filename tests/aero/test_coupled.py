@@ -315,3 +315,56 @@ def test_bad_input(hawkmoth):
         CoupledUVLMBody(options=UVLMOptions(load_method="kutta_joukowski")).bind(hawkmoth)
     with pytest.raises(ParameterError, match="SurfaceMesh"):
         CoupledUVLMBody(mesh="body.stl").bind(hawkmoth)
+
+
+def _flat_sheet(rng, nr=6, ns=5):
+    grid = np.zeros((nr + 1, ns + 1, 3))
+    grid[..., 0], grid[..., 1] = np.meshgrid(np.arange(nr + 1.0), np.arange(ns + 1.0),
+                                             indexing="ij")
+    grid[..., :2] += 0.2 * rng.uniform(-1, 1, grid[..., :2].shape)  # irregular, flat quads
+    return grid
+
+
+def test_sheet_potential_equals_the_doublet_panels():
+    """The ring sheet's exact potential (per-vertex offsets, one atan2 per ring where both
+    triangles' denominators are positive, two elsewhere) against the panel method's own
+    doublet panel of unit strength (panel_kernels, -Ω/4π) for a flat irregular sheet, at
+    points near it on both sides and in its plane beside it: 1e-12 relative."""
+    rng = np.random.default_rng(5)
+    grid = _flat_sheet(rng)
+    gamma = rng.standard_normal((6, 5))
+    pts = np.c_[rng.uniform(-1, 7, 60), rng.uniform(-1, 6, 60), rng.uniform(-0.3, 0.3, 60)]
+    pts[:10, 2] = 0.0
+    pts[:10, 0] = -0.5 - rng.uniform(0, 1, 10)  # in the plane, outside the sheet
+    c = np.stack([grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:]], axis=2)
+    c = c.reshape(-1, 4, 3)
+    nrm = np.cross(c[:, 2] - c[:, 0], c[:, 3] - c[:, 1])
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    ref = np.array([sum(g * pk.panel_potential_exact(p, cj, 4, nj, cj.mean(axis=0))[1]
+                        for g, cj, nj in zip(gamma.ravel(), c, nrm, strict=True))
+                    for p in pts])
+    got = sheet_potential(pts, grid, gamma)
+    assert np.abs(got - ref).max() < 1e-12 * np.abs(ref).max()
+
+
+def test_sheet_multipole_converges_to_the_exact_potential():
+    """The optional block multipole of a wake sheet (sheet_potential(theta), dipole and first
+    moment of 4 x 4 ring blocks) against the exact solid angles, at points around the head of
+    a long warped sheet: the error falls by more than 3 when θ halves (0.4 -> 0.2 -> 0.1) and
+    a θ below every block's distance ratio gives the exact sum to 1e-13."""
+    rng = np.random.default_rng(2)
+    nr, ns = 60, 8
+    grid = np.zeros((nr + 1, ns + 1, 3))
+    s, y = np.meshgrid(np.arange(nr + 1.0), np.linspace(0, 5, ns + 1), indexing="ij")
+    grid[..., 0], grid[..., 1] = s, y
+    grid[..., 2] = 0.8 * np.sin(0.4 * s) + 0.05 * y**2
+    grid += 0.05 * rng.standard_normal(grid.shape)
+    gamma = np.cos(0.3 * s[:-1, :-1]) * (1 + 0.2 * y[:-1, :-1])
+    pts = np.c_[rng.uniform(-4, 2, 80), rng.uniform(-1, 6, 80), rng.uniform(-3, 3, 80)]
+    ref = sheet_potential(pts, grid, gamma)
+    scale = np.abs(ref).max()
+    err = [np.abs(sheet_potential(pts, grid, gamma, theta=th) - ref).max() / scale
+           for th in (0.4, 0.2, 0.1)]
+    assert err[0] > 3 * err[1] > 9 * err[2] > 0
+    tiny = sheet_potential(pts, grid, gamma, theta=1e-3)
+    assert np.abs(tiny - ref).max() < 1e-13 * scale

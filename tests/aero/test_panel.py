@@ -507,3 +507,57 @@ def test_bad_inputs_raise_parameter_error(sphere16):
         sphere16.induced_velocity(np.full((2, 3), np.inf), np.zeros(512), np.zeros(512))
     with pytest.raises(ParameterError, match="sigma"):
         sphere16.induced_potential(np.ones((2, 3)), np.zeros(511), np.zeros(512))
+
+
+def test_mirror_pairs_and_the_half_system(hawkmoth):
+    """The body mesh's mirror pairing in y = 0 (with and without panels the plane cuts in two,
+    n_circ = 8 and 6) and the reduced Dirichlet system of a symmetric potential
+    (PanelBody.half_system): its μ equals the full LU solve to 1e-12 relative.  A mesh
+    moved off the plane has no pairing."""
+    from insectdyn.aero.mesh import body_mesh
+    from insectdyn.aero.panel import mirror_panels
+
+    flip = np.array([1.0, -1.0, 1.0])
+    for n_circ in (8, 6):
+        body = PanelBody(body_mesh(hawkmoth, 12, n_circ))
+        m = body.mesh
+        k = mirror_panels(m)
+        assert np.array_equal(k[k], np.arange(m.n_panels))
+        np.testing.assert_allclose(m.centroids[k], m.centroids * flip, atol=1e-15)
+        assert (k == np.arange(m.n_panels)).any() == (n_circ == 6)
+        rep, orbit, lu = body.half_system()
+        assert len(rep) == len(np.unique(orbit)) and np.array_equal(orbit[k], orbit)
+        # a symmetric extra potential: a pair of point sources at y = ±5 mm
+        s = np.array([0.01, 0.005, 0.004])
+        phi = sum(1e-3 / np.linalg.norm(m.centroids - s * f, axis=1) for f in (1.0, flip))
+        from scipy.linalg import lu_solve
+
+        full = body.solve_mu(np.zeros(m.n_panels), phi)
+        half = -lu_solve(lu, phi[rep])[orbit]
+        assert np.abs(half - full).max() < 1e-12 * np.abs(full).max()
+    moved = body_mesh(hawkmoth, 12, 8)
+    moved = SurfaceMesh(moved.vertices + [0.0, 1e-4, 0.0], moved.panels)
+    assert mirror_panels(moved) is None and PanelBody(moved).half_system() is None
+
+
+def test_clustered_body_velocity_converges_to_the_panel_sum(hawkmoth):
+    """The body's velocity by panel clusters (PanelBody.induced_velocity(theta), the coupled
+    model's body-on-wake path) against the panel-by-panel sum, at wake-like points 1-40 cm
+    from a body at incidence and pitching: the error falls by more than 3 each time the
+    opening criterion θ halves (second order or better; measured 11 and 13) and is below
+    2e-4 of the largest velocity at θ = 0.1 (measured 1.6e-4; the per-panel far field's own
+    error against exact panels is 3.0e-4 at these points)."""
+    from insectdyn.aero.mesh import body_mesh
+
+    body = PanelBody(body_mesh(hawkmoth, 32, 20))
+    st = body.steady(np.array([-4.0, 0.0, 0.5]), np.array([0.0, 3.0, 0.0]), rho=1.2)
+    rng = np.random.default_rng(1)
+    pts = np.c_[rng.uniform(-0.45, 0.05, 1500), rng.uniform(-0.05, 0.05, 1500),
+                rng.uniform(-0.04, 0.04, 1500)]
+    pts = pts[~np.all(np.abs(pts) < [0.035, 0.01, 0.01], axis=1)]
+    ref = body.induced_velocity(pts, st.sigma, st.mu)
+    scale = np.linalg.norm(ref, axis=1).max()
+    err = [np.abs(body.induced_velocity(pts, st.sigma, st.mu, th) - ref).max() / scale
+           for th in (0.4, 0.2, 0.1)]
+    assert err[0] > 3 * err[1] > 9 * err[2]
+    assert err[2] < 2e-4
