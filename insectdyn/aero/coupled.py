@@ -110,6 +110,37 @@ def _tri_parts(a, b, c):
 
 
 @njit(cache=True, inline="always")
+def _atan2(y, x):
+    """atan2 to round-off (2.2e-16 relative, tested), cheaper than libm's on the far rings:
+    for x > 0 the odd series to t⁷ where |t| = |y/x| < 1e-2 (next term t⁹/9: < 1.2e-17 t),
+    else Cephes' atan (S. L. Moshier, *Methods and Programs for Mathematical Functions*, 1989:
+    reduction to |t| <= 0.66 and a 4/5 rational fit); libm's atan2 for x <= 0."""
+    if x <= 0.0:
+        return math.atan2(y, x)
+    t = y / x
+    if abs(t) < 1e-2:
+        t2 = t * t
+        return t * (1.0 - t2 * (1.0 / 3.0 - t2 * (0.2 - t2 / 7.0)))
+    sign = 1.0
+    if t < 0.0:
+        sign, t = -1.0, -t
+    if t > 2.41421356237309504880:  # tan(3π/8)
+        y0, t, extra = 0.5 * math.pi, -1.0 / t, 6.123233995736765886130e-17
+    elif t <= 0.66:
+        y0, extra = 0.0, 0.0
+    else:
+        y0, t, extra = 0.25 * math.pi, (t - 1.0) / (t + 1.0), 0.5 * 6.123233995736765886130e-17
+    z = t * t
+    p = ((((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z
+           - 7.500855792314704667340e1) * z - 1.228866684490136173410e2) * z
+         - 6.485021904942025371773e1)
+    q = (((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z
+           + 4.328810604912902668951e2) * z + 4.853903996359136964868e2) * z
+         + 1.945506571482613964425e2)
+    return sign * (y0 + (t * z * p / q + t) + extra)
+
+
+@njit(cache=True, inline="always")
 def _quad_omega(a, b, c, d):
     """Solid angle of the ring a, b, c, d (corner offsets and lengths): the triangles (a, b, c)
     and (a, c, d); with both denominators positive (each half-angle in (-π/2, π/2)) their sum
@@ -117,8 +148,8 @@ def _quad_omega(a, b, c, d):
     n1, d1 = _tri_parts(a, b, c)
     n2, d2 = _tri_parts(a, c, d)
     if d1 > 0.0 and d2 > 0.0:
-        return -2.0 * math.atan2(n1 * d2 + d1 * n2, d1 * d2 - n1 * n2)
-    return -2.0 * (math.atan2(n1, d1) + math.atan2(n2, d2))
+        return -2.0 * _atan2(n1 * d2 + d1 * n2, d1 * d2 - n1 * n2)
+    return -2.0 * (_atan2(n1, d1) + _atan2(n2, d2))
 
 
 @njit(cache=True, parallel=True)

@@ -368,3 +368,18 @@ def test_sheet_multipole_converges_to_the_exact_potential():
     assert err[0] > 3 * err[1] > 9 * err[2] > 0
     tiny = sheet_potential(pts, grid, gamma, theta=1e-3)
     assert np.abs(tiny - ref).max() < 1e-13 * scale
+
+
+def test_fast_atan2_is_libm_to_round_off():
+    """The solid angles' atan2 (series for small |y/x|, Cephes' atan, libm for x <= 0) equals
+    math.atan2 to 4e-16 relative over 12 decades of both arguments and both signs."""
+    import math  # noqa: PLC0415
+
+    from insectdyn.aero.coupled import _atan2  # noqa: PLC0415
+
+    v = np.r_[np.linspace(-3, 3, 601), np.logspace(-12, 12, 301), -np.logspace(-12, 12, 301)]
+    y, x = np.meshgrid(v, v)
+    ref = np.arctan2(y, x)
+    got = np.array([_atan2(a, b) for a, b in zip(y.ravel(), x.ravel(), strict=True)])
+    assert np.all(np.abs(got - ref.ravel()) <= 4e-16 * np.maximum(np.abs(ref.ravel()), 1e-300))
+    assert math.isclose(_atan2(1.0, 0.0), math.pi / 2)
