@@ -28,6 +28,7 @@ Usage::
     NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/body_panel.py [--coupled] [--means]
     ... --coupled --mesh 32x20 --mesh 24x16:line --mesh 32x20:0.25   (only these rows;
         a number after the colon: the wake multipole's opening criterion wake_theta)
+    ... --cpu   (process CPU time instead of wall clock, for a loaded shared machine)
 
 Wall-clock medians; numba compilation is excluded by a warm-up call of everything.
 """
@@ -264,6 +265,8 @@ def means() -> None:
 
 
 if __name__ == "__main__":
+    if "--cpu" in sys.argv:  # process CPU time for every timer (less inflated by other load)
+        time.perf_counter = time.process_time
     if "--coupled" in sys.argv:
         # --mesh 32x20 (repeatable; "32x20:line" for the line integral): only those body meshes
         sel = [b.split(":") for a, b in zip(sys.argv, sys.argv[1:], strict=False)

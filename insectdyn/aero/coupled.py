@@ -19,15 +19,24 @@ half model) and the body doublets μ; the body sources are known, σ = n·v_b (e
   relative residual (both block rows) is checked every step (:attr:`BodyCoupling.residual`).
 - Half model: the body is modelled whole (it is symmetric about its x-z plane, which is the
   symmetry plane of the flight); the image wing's bound rings and the image wakes enter the
-  body's Dirichlet rows like the real ones, so μ comes out symmetric.
+  body's Dirichlet rows like the real ones, so their potential and their part of μ are
+  symmetric.  For a mirror-symmetric mesh (:func:`~insectdyn.aero.panel.mirror_panels`) that
+  part is solved on one panel of each mirror pair (:meth:`PanelBody.half_system`,
+  ``D_h = D_same + D_mirror``, the exact reduction): ``A_bw`` and Φ_wake are evaluated at
+  half the collocation points and ``Z`` costs a quarter; the sources' part ``D⁻¹(-Sσ)`` is
+  solved whole (any body motion).  The residual is checked on every body row.
 - Body pressure p_ref - p by eq. 11 with ∂Φ/∂t = -dμ/dt from the μ history
   (:class:`~insectdyn.aero.panel.PanelBodyState`, fed with the wings' and wakes' potential), the
   body wrench (eq. 12) about the body origin on the free-flyer joint (joint 1, body frame).
 - Wing loads: the Bernoulli pressure jump sees the body's induced velocity at the collocation
   points too (so ``load_method="bernoulli"`` only).
 - Wake convection: the body's sources and doublets of the previous level induce velocity at
-  the wake vertices (the wake goes around the body).  A convected wake vertex that lands inside
-  the body is pushed out: moved along the outward normal of the nearest panel (by centroid) to
+  the wake vertices (the wake goes around the body), the body's panels grouped in clusters of
+  at most 32 that act through their multipole beyond the opening criterion
+  :data:`BODY_THETA` (:meth:`PanelBody.induced_velocity`; error 1.6e-4 of the largest
+  velocity against the panel-by-panel sum, below that sum's own far-field error, tested).
+  A convected wake vertex that lands inside the body is pushed out: moved along the
+  outward normal of the nearest panel (by centroid) to
   ``push_offset`` outside that panel's plane (default: the median body panel diameter, so that
   the panels resolve the pushed filament's field), re-tested, and counted in
   :attr:`BodyCoupling.n_pushed`; a vertex still inside after three pushes rejects the step
@@ -47,8 +56,12 @@ half model) and the body doublets μ; the body sources are known, σ = n·v_b (e
 Wake potential on the body.  Default (``wake_potential="doublet"``): the wakes are doublet
 sheets (a vortex ring equals a constant doublet panel, K&P sec. 10.4.2) and their potential is
 the exact solid angle of each ring × Γ/4π (:func:`wake_potential_doublet`), like the bound
-rings'.  ``"line"``: the paper's eq. 10, Φ_w(P) = -∫_0^∞ u_w(P + s d)·d ds along the ray d = +z
-(inertial, up; the wakes are shed backward and convect down), Gauss--Legendre in ξ with
+rings' (corner offsets once per sheet vertex and point, one atan2 per ring: :func:`_atan2`;
+optionally, ``wake_theta``, blocks of :data:`WAKE_BLOCK` rings as multipoles, which pays only
+at an error of 6e-3 of the largest potential at θ = 0.25 for the hawkmoth's wake:
+docs/validation/panel.md sec. 5, Cost).  ``"line"``: the paper's eq. 10,
+Φ_w(P) = -∫_0^∞ u_w(P + s d)·d ds along the ray d = +z (inertial, up; the wakes are shed
+backward and convect down), Gauss--Legendre in ξ with
 s = L (1+ξ)/(1-ξ), L the wing length (:func:`wake_potential_line`); with vortex cores the
 integrand stays finite near a filament.  Where the ray does cross a wake ring (the freshly
 shed wake above the body at the dorsal reversal) the integral misses the potential jump across
@@ -549,9 +562,10 @@ class BodyCoupling:
             mu0 = lu_solve(body._lu, -s_sigma - phi_w)
             Z = lu_solve(body._lu, a_bw)
         else:  # the sources' part for any σ on the whole body, the symmetric rest halved
-            _, expand, lu_h = half
-            mu0 = lu_solve(body._lu, -s_sigma) - lu_solve(lu_h, phi_w)[expand]
-            Z = lu_solve(lu_h, a_bw)[expand]
+            _, expand, inv_h = half
+            y = inv_h @ np.column_stack([a_bw, phi_w])
+            mu0 = lu_solve(body._lu, -s_sigma) - y[expand, -1]
+            Z = y[expand, :-1]
         a_wb[clip] = 0.0
         b_w[clip] = 0.0
         a = a_ww - a_wb @ Z

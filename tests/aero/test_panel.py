@@ -525,15 +525,13 @@ def test_mirror_pairs_and_the_half_system(hawkmoth):
         assert np.array_equal(k[k], np.arange(m.n_panels))
         np.testing.assert_allclose(m.centroids[k], m.centroids * flip, atol=1e-15)
         assert (k == np.arange(m.n_panels)).any() == (n_circ == 6)
-        rep, orbit, lu = body.half_system()
+        rep, orbit, inv = body.half_system()
         assert len(rep) == len(np.unique(orbit)) and np.array_equal(orbit[k], orbit)
         # a symmetric extra potential: a pair of point sources at y = ±5 mm
         s = np.array([0.01, 0.005, 0.004])
         phi = sum(1e-3 / np.linalg.norm(m.centroids - s * f, axis=1) for f in (1.0, flip))
-        from scipy.linalg import lu_solve
-
         full = body.solve_mu(np.zeros(m.n_panels), phi)
-        half = -lu_solve(lu, phi[rep])[orbit]
+        half = -(inv @ phi[rep])[orbit]
         assert np.abs(half - full).max() < 1e-12 * np.abs(full).max()
     moved = body_mesh(hawkmoth, 12, 8)
     moved = SurfaceMesh(moved.vertices + [0.0, 1e-4, 0.0], moved.panels)
