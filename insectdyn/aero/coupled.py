@@ -160,6 +160,12 @@ def _quad_omega(a, b, c, d):
     is one atan2 of the product of the two complex numbers den + i num."""
     n1, d1 = _tri_parts(a, b, c)
     n2, d2 = _tri_parts(a, c, d)
+    return _omega_nd(n1, d1, n2, d2)
+
+
+@njit(cache=True, inline="always")
+def _omega_nd(n1, d1, n2, d2):
+    """Ω of a ring from its two triangles' tan(Ω/2) numerators and denominators."""
     if d1 > 0.0 and d2 > 0.0:
         return -2.0 * _atan2(n1 * d2 + d1 * n2, d1 * d2 - n1 * n2)
     return -2.0 * (_atan2(n1, d1) + _atan2(n2, d2))
@@ -196,6 +202,56 @@ def ring_potential_matrix(points: np.ndarray, grid: np.ndarray, sign: float = 1.
     pts = np.ascontiguousarray(points, dtype=float)
     return sign * _ring_potential_matrix(pts, np.ascontiguousarray(grid, dtype=float),
                                          bool(mirror))
+
+
+@njit(cache=True, parallel=True)
+def _sheet_potential_exact(points, g, gamma, fac):
+    """Σ_rings fac Γ Ω at each point, every ring exact.  Laid out for SIMD: the corner
+    offsets and lengths of all vertices in flat arrays, then the two triangles' numerators
+    and denominators of every ring in one loop (ring r = i (S+1) + j has corners r, r+S+1,
+    r+S+2, r+1; j = S is a dummy of zero circulation, so the loop has no gaps), then the
+    atan2s."""
+    nr, ns = gamma.shape
+    w = ns + 1
+    nv = (nr + 1) * w
+    gf = g.reshape(nv, 3)
+    gam = np.zeros(nr * w)
+    for i in range(nr):
+        for j in range(ns):
+            gam[i * w + j] = gamma[i, j]
+    npt = points.shape[0]
+    out = np.zeros(npt)
+    chunk = 32  # points per scratch allocation
+    for c in prange((npt + chunk - 1) // chunk):
+        X, Y, Z, L = np.zeros(nv + 1), np.zeros(nv + 1), np.zeros(nv + 1), np.ones(nv + 1)
+        n1, d1 = np.empty(nr * w), np.empty(nr * w)
+        n2, d2 = np.empty(nr * w), np.empty(nr * w)
+        for m in range(c * chunk, min(npt, (c + 1) * chunk)):
+            px, py, pz = points[m, 0], points[m, 1], points[m, 2]
+            for v in range(nv):
+                x, y, z = gf[v, 0] - px, gf[v, 1] - py, gf[v, 2] - pz
+                X[v], Y[v], Z[v] = x, y, z
+                L[v] = math.sqrt(x * x + y * y + z * z)
+            for r in range(nr * w):
+                a, b, cc, d = r, r + w, r + w + 1, r + 1
+                ax, ay, az, al = X[a], Y[a], Z[a], L[a]
+                bx, by, bz, bl = X[b], Y[b], Z[b], L[b]
+                cx, cy, cz, cl = X[cc], Y[cc], Z[cc], L[cc]
+                dx, dy, dz, dl = X[d], Y[d], Z[d], L[d]
+                ac = ax * cx + ay * cy + az * cz
+                n1[r] = (ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz)
+                         + az * (bx * cy - by * cx))
+                d1[r] = (al * bl * cl + (ax * bx + ay * by + az * bz) * cl + ac * bl
+                         + (bx * cx + by * cy + bz * cz) * al)
+                n2[r] = (ax * (cy * dz - cz * dy) + ay * (cz * dx - cx * dz)
+                         + az * (cx * dy - cy * dx))
+                d2[r] = (al * cl * dl + ac * dl + (ax * dx + ay * dy + az * dz) * cl
+                         + (cx * dx + cy * dy + cz * dz) * al)
+            acc = 0.0
+            for r in range(nr * w):
+                acc += gam[r] * _omega_nd(n1[r], d1[r], n2[r], d2[r])
+            out[m] = fac * acc
+    return out
 
 
 @njit(cache=True)
@@ -299,12 +355,13 @@ def sheet_potential(points: np.ndarray, grid: np.ndarray, gamma: np.ndarray, sig
     area = 0.5 * np.cross(c2 - c0, c3 - c1)
     cen = 0.25 * (c0 + c1 + c2 + c3)
     gam = np.ascontiguousarray(gamma, dtype=float)
-    kr, kc = (int(block[0]), int(block[1])) if theta is not None else gam.shape
-    C, rad, M, Q = _block_moments(g, gam, cen, area, max(kr, 1), max(kc, 1))
-    open2 = np.full(rad.shape, np.inf) if theta is None else (rad / theta) ** 2
     fac = sign * (1.0 if mirror else -1.0) / _FOUR_PI  # the image circulates the other way
     pts = np.ascontiguousarray(points, dtype=float)
-    return _sheet_potential_sum(pts, g, gam, fac, max(kr, 1), max(kc, 1), C, open2, M, Q)
+    if theta is None:
+        return _sheet_potential_exact(pts, g, gam, fac)
+    kr, kc = int(block[0]), int(block[1])
+    C, rad, M, Q = _block_moments(g, gam, cen, area, kr, kc)
+    return _sheet_potential_sum(pts, g, gam, fac, kr, kc, C, (rad / theta) ** 2, M, Q)
 
 
 @njit(cache=True, inline="always")
