@@ -226,8 +226,8 @@ def coupled(meshes=_MESHES) -> None:
         tu, _, _ = tethered(model, kin, uv, 4.0, NPER, 3)
         t_uvlm = float(np.median(tu[last]))
         theta = None if wp in ("doublet", "line") else float(wp)  # a number: wake_theta
-        cb = CoupledUVLMBody(n_axial=na, n_circ=nc, wake_theta=theta,
-                             wake_potential="doublet" if theta else wp).bind(model)
+        kw = {} if theta is None else {"wake_theta": theta, "wake_potential": "doublet"}
+        cb = CoupledUVLMBody(n_axial=na, n_circ=nc, **{"wake_potential": wp, **kw}).bind(model)
         tethered(model, kin, cb, 4.0, 10, 1)  # warm-up
         tc, _, wb = tethered(model, kin, cb, 4.0, NPER, 3)
         t_c = float(np.median(tc[last]))
