@@ -96,9 +96,9 @@ from insectdyn.aero.uvlm_model import UVLMAero
 from insectdyn.errors import ParameterError, StepRejected
 from insectdyn.validation import require_int_range, require_range
 
-__all__ = ["BODY_THETA", "WAKE_BLOCK", "WAKE_POTENTIALS", "BodyCoupling", "CoupledUVLMBody",
-           "ring_potential_matrix", "sheet_potential", "wake_potential_doublet",
-           "wake_potential_line"]
+__all__ = ["BODY_THETA", "BodyCoupling", "CoupledUVLMBody", "HarmonicFarField", "WAKE_BLOCK",
+           "WAKE_FAR_DEGREE", "WAKE_FAR_RATIO", "WAKE_POTENTIALS", "ring_potential_matrix",
+           "sheet_potential", "wake_potential_doublet", "wake_potential_line"]
 
 _RESIDUAL_TOL = 1e-10
 #: How the body sees the wakes' potential (module doc): the direct solid-angle potential of the
@@ -205,12 +205,12 @@ def ring_potential_matrix(points: np.ndarray, grid: np.ndarray, sign: float = 1.
 
 
 @njit(cache=True, parallel=True)
-def _sheet_potential_exact(points, g, gamma, fac):
-    """Σ_rings fac Γ Ω at each point, every ring exact.  Laid out for SIMD: the corner
-    offsets and lengths of all vertices in flat arrays, then the two triangles' numerators
-    and denominators of every ring in one loop (ring r = i (S+1) + j has corners r, r+S+1,
-    r+S+2, r+1; j = S is a dummy of zero circulation, so the loop has no gaps), then the
-    atan2s."""
+def _sheet_potential_exact(points, g, gamma, fac, segs):
+    """Σ_rings fac Γ Ω at each point over the ring rows of the ranges ``segs`` (k, 2), every
+    ring exact.  Laid out for SIMD: the corner offsets and lengths of a range's vertices in
+    flat arrays, then the two triangles' numerators and denominators of every ring in one
+    loop (ring r = i (S+1) + j has corners r, r+S+1, r+S+2, r+1; j = S is a dummy of zero
+    circulation, so the loop has no gaps), then the atan2s."""
     nr, ns = gamma.shape
     w = ns + 1
     nv = (nr + 1) * w
@@ -228,30 +228,40 @@ def _sheet_potential_exact(points, g, gamma, fac):
         n2, d2 = np.empty(nr * w), np.empty(nr * w)
         for m in range(c * chunk, min(npt, (c + 1) * chunk)):
             px, py, pz = points[m, 0], points[m, 1], points[m, 2]
-            for v in range(nv):
-                x, y, z = gf[v, 0] - px, gf[v, 1] - py, gf[v, 2] - pz
-                X[v], Y[v], Z[v] = x, y, z
-                L[v] = math.sqrt(x * x + y * y + z * z)
-            for r in range(nr * w):
-                a, b, cc, d = r, r + w, r + w + 1, r + 1
-                ax, ay, az, al = X[a], Y[a], Z[a], L[a]
-                bx, by, bz, bl = X[b], Y[b], Z[b], L[b]
-                cx, cy, cz, cl = X[cc], Y[cc], Z[cc], L[cc]
-                dx, dy, dz, dl = X[d], Y[d], Z[d], L[d]
-                ac = ax * cx + ay * cy + az * cz
-                n1[r] = (ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz)
-                         + az * (bx * cy - by * cx))
-                d1[r] = (al * bl * cl + (ax * bx + ay * by + az * bz) * cl + ac * bl
-                         + (bx * cx + by * cy + bz * cz) * al)
-                n2[r] = (ax * (cy * dz - cz * dy) + ay * (cz * dx - cx * dz)
-                         + az * (cx * dy - cy * dx))
-                d2[r] = (al * cl * dl + ac * dl + (ax * dx + ay * dy + az * dz) * cl
-                         + (cx * dx + cy * dy + cz * dz) * al)
             acc = 0.0
-            for r in range(nr * w):
-                acc += gam[r] * _omega_nd(n1[r], d1[r], n2[r], d2[r])
+            for k in range(segs.shape[0]):
+                acc += _rows_omega(px, py, pz, gf, gam, w, segs[k, 0], segs[k, 1], X, Y, Z,
+                                   L, n1, d1, n2, d2)
             out[m] = fac * acc
     return out
+
+
+@njit(cache=True, inline="always")
+def _rows_omega(px, py, pz, gf, gam, w, i0, i1, X, Y, Z, L, n1, d1, n2, d2):
+    """Σ Γ Ω at p over the ring rows i0 <= i < i1 (:func:`_sheet_potential_exact`)."""
+    for v in range(i0 * w, (i1 + 1) * w):
+        x, y, z = gf[v, 0] - px, gf[v, 1] - py, gf[v, 2] - pz
+        X[v], Y[v], Z[v] = x, y, z
+        L[v] = math.sqrt(x * x + y * y + z * z)
+    for r in range(i0 * w, i1 * w):
+        a, b, cc, d = r, r + w, r + w + 1, r + 1
+        ax, ay, az, al = X[a], Y[a], Z[a], L[a]
+        bx, by, bz, bl = X[b], Y[b], Z[b], L[b]
+        cx, cy, cz, cl = X[cc], Y[cc], Z[cc], L[cc]
+        dx, dy, dz, dl = X[d], Y[d], Z[d], L[d]
+        ac = ax * cx + ay * cy + az * cz
+        n1[r] = (ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz)
+                 + az * (bx * cy - by * cx))
+        d1[r] = (al * bl * cl + (ax * bx + ay * by + az * bz) * cl + ac * bl
+                 + (bx * cx + by * cy + bz * cz) * al)
+        n2[r] = (ax * (cy * dz - cz * dy) + ay * (cz * dx - cx * dz)
+                 + az * (cx * dy - cy * dx))
+        d2[r] = (al * cl * dl + ac * dl + (ax * dx + ay * dy + az * dz) * cl
+                 + (cx * dx + cy * dy + cz * dz) * al)
+    acc = 0.0
+    for r in range(i0 * w, i1 * w):
+        acc += gam[r] * _omega_nd(n1[r], d1[r], n2[r], d2[r])
+    return acc
 
 
 @njit(cache=True)
@@ -342,12 +352,14 @@ BODY_THETA = 0.1
 
 def sheet_potential(points: np.ndarray, grid: np.ndarray, gamma: np.ndarray, sign: float = 1.0,
                     mirror: bool = False, theta: float | None = None,
-                    block: tuple[int, int] = WAKE_BLOCK) -> np.ndarray:
+                    block: tuple[int, int] = WAKE_BLOCK,
+                    rows: np.ndarray | None = None) -> np.ndarray:
     """Direct doublet (solid-angle) potential ``(m,)`` of a ring sheet with circulations
     ``gamma`` ``(R, S)`` (or of its image): the reference of the line integral of eq. 10.
     ``theta``: blocks of ``block`` rings seen from a point farther than their radius / θ
     are one multipole (dipole and first moment of the ring dipoles A Γ, so the error is of
-    order θ² of the block's potential); None: every ring exact."""
+    order θ² of the block's potential); None: every ring exact.  ``rows``: a mask ``(R,)``
+    of the ring rows to include (default all)."""
     g = np.array(grid, dtype=float)
     if mirror:
         g[..., 1] *= -1.0
@@ -357,8 +369,12 @@ def sheet_potential(points: np.ndarray, grid: np.ndarray, gamma: np.ndarray, sig
     gam = np.ascontiguousarray(gamma, dtype=float)
     fac = sign * (1.0 if mirror else -1.0) / _FOUR_PI  # the image circulates the other way
     pts = np.ascontiguousarray(points, dtype=float)
-    if theta is None:
-        return _sheet_potential_exact(pts, g, gam, fac)
+    keep = np.ones(len(gam), dtype=bool) if rows is None else np.asarray(rows, dtype=bool)
+    if theta is None:  # contiguous ranges [i0, i1) of the kept rows
+        edges = np.diff(np.r_[0, keep.astype(np.int8), 0])
+        segs = np.stack([np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)], axis=1)
+        return _sheet_potential_exact(pts, g, gam, fac, segs.astype(np.int64))
+    gam = np.where(keep[:, None], gam, 0.0)
     kr, kc = int(block[0]), int(block[1])
     C, rad, M, Q = _block_moments(g, gam, cen, area, kr, kc)
     return _sheet_potential_sum(pts, g, gam, fac, kr, kc, C, (rad / theta) ** 2, M, Q)
@@ -412,18 +428,105 @@ def _gauss_ray(n: int, length: float) -> tuple[np.ndarray, np.ndarray]:
     return s, w * 2 * length / (1 - xi) ** 2
 
 
+#: Far field of the wakes' potential on the body (:class:`HarmonicFarField`): rows of wake
+#: rings farther than this many body radii from the body centre, and the degree of the solid
+#: harmonics that carry their potential over the body.
+WAKE_FAR_RATIO = 3.0
+WAKE_FAR_DEGREE = 6
+
+
+class HarmonicFarField:
+    """The far wake's potential over the body from its exact values at a few body points.
+
+    The potential of the wake rings outside a ball of radius ``ratio x r_b`` about the body
+    centre c (r_b the largest distance of ``points_b`` from c) is harmonic inside that ball,
+    so over the body it is a sum of solid harmonics r^l Y_lm about c whose terms fall as
+    ``ratio^-l`` (the interior expansion of a potential, Jackson, *Classical
+    Electrodynamics*, 3rd ed., sec. 3.6): the solid harmonics up to ``degree`` fitted by least
+    squares to the exact values at ``2 (degree + 1)²`` of the points (farthest-point sampled)
+    give it at all of them, ``Φ_far = W Φ_far[coarse]`` with ``W`` built once in the body
+    frame (the harmonics of a degree are closed under rotation).  Error against the exact sum
+    for the hawkmoth's wake at 4 m/s: 1.8e-6 of max |Φ_wake| (docs/validation/panel.md
+    sec. 5, tests/aero/test_coupled.py).
+
+    Args:
+        points_b: the evaluation points in the body frame ``(n, 3)``.
+        ratio, degree: far-field distance in body radii and harmonic degree.
+    """
+
+    def __init__(self, points_b: np.ndarray, ratio: float = WAKE_FAR_RATIO,
+                 degree: int = WAKE_FAR_DEGREE):
+        pts = np.asarray(points_b, dtype=float)
+        self.centre_b = 0.5 * (pts.max(axis=0) + pts.min(axis=0))
+        radius = float(np.linalg.norm(pts - self.centre_b, axis=1).max())
+        self.r_far = ratio * radius
+        k = 2 * (degree + 1) ** 2
+        self.coarse = _farthest_points(pts, k) if k < len(pts) else None
+        if self.coarse is not None:
+            H = _solid_harmonics((pts - self.centre_b) / radius, degree)
+            self.W = H @ np.linalg.pinv(H[self.coarse])
+
+    def far_rows(self, grid: np.ndarray, centre: np.ndarray) -> np.ndarray:
+        """Rows ``(R,)`` of a ring grid ``(R+1, S+1, 3)`` whose every ring lies outside the
+        far-field ball about ``centre`` (centroid distance minus the ring's radius)."""
+        cen = 0.25 * (grid[:-1, :-1] + grid[1:, :-1] + grid[1:, 1:] + grid[:-1, 1:])
+        rad = np.max([np.linalg.norm(c - cen, axis=-1) for c in
+                      (grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:])], axis=0)
+        return np.all(np.linalg.norm(cen - centre, axis=-1) - rad > self.r_far, axis=1)
+
+
+def _farthest_points(pts: np.ndarray, k: int) -> np.ndarray:
+    """Indices of k well-spread points: greedy farthest-point sampling from the point
+    farthest from the mean."""
+    idx = [int(np.argmax(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))]
+    d = np.linalg.norm(pts - pts[idx[0]], axis=1)
+    for _ in range(k - 1):
+        idx.append(int(np.argmax(d)))
+        d = np.minimum(d, np.linalg.norm(pts - pts[idx[-1]], axis=1))
+    return np.array(idx)
+
+
+def _solid_harmonics(x: np.ndarray, degree: int) -> np.ndarray:
+    """Real solid harmonics r^l Re/Im Y_lm (0 <= m <= l <= degree) at points ``(n, 3)``:
+    ``(n, (degree + 1)²)``."""
+    from scipy.special import sph_harm_y
+
+    r = np.linalg.norm(x, axis=1)
+    th = np.arccos(np.clip(x[:, 2] / np.maximum(r, 1e-300), -1.0, 1.0))
+    ph = np.arctan2(x[:, 1], x[:, 0])
+    cols = []
+    for n in range(degree + 1):
+        for m in range(n + 1):
+            y = sph_harm_y(n, m, th, ph) * r**n
+            cols += [y.real] + ([y.imag] if m else [])
+    return np.array(cols).T
+
+
 def wake_potential_doublet(points: np.ndarray, surfaces, symmetry: bool,
-                           theta: float | None = None) -> np.ndarray:
+                           theta: float | None = None, far: HarmonicFarField | None = None,
+                           centre: np.ndarray | None = None) -> np.ndarray:
     """Wake potential ``(m,)`` at ``points`` as the direct solid-angle potential of the wakes'
     doublet sheets (and images), :func:`sheet_potential`: exact, or with ``theta`` blocks of
-    :data:`WAKE_BLOCK` rings as multipoles beyond that opening criterion."""
+    :data:`WAKE_BLOCK` rings as multipoles beyond that opening criterion; with ``far`` (built
+    for these ``points``, body centre at ``centre``) the far rows' potential by its
+    :class:`HarmonicFarField`."""
+    use_far = far is not None and far.coarse is not None
     out = np.zeros(len(points))
+    out_c = np.zeros(len(far.coarse)) if use_far else None
     for s in surfaces:
         if s.n_rows > 0:
+            grid, gam = s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows]
             for mirror in (False, True) if symmetry else (False,):
-                out += sheet_potential(points, s.wake_verts[: s.n_rows + 1],
-                                       s.wake_gamma[: s.n_rows], s.sign, mirror, theta)
-    return out
+                rows = None
+                if use_far:
+                    g = grid * np.array([1.0, -1.0, 1.0]) if mirror else grid
+                    far_rows = far.far_rows(g, centre)
+                    rows = ~far_rows
+                    if far_rows.any():
+                        out_c += sheet_potential(points[far.coarse], grid, gam, s.sign, mirror,
+                                                 theta, rows=far_rows)
+                out += sheet_potential(points, grid, gam, s.sign, mirror, theta, rows=rows)
+    return out + far.W @ out_c if use_far else out
 
 
 def _floor_cores(sheets, core_sq: float):
@@ -488,11 +591,12 @@ class BodyCoupling:
         n_gauss: Gauss nodes of the wake-potential line integral (eq. 10).
         length: scale L of the line integral's mapping to infinity (m), e.g. the wing length.
         push_offset: distance outside the surface a wake vertex is put when pushed out (m).
+        wake_potential, wake_theta, wake_far: as :class:`CoupledUVLMBody`.
     """
 
     def __init__(self, body: PanelBody, rho: float, n_gauss: int, length: float,
                  push_offset: float, wake_potential: str = "doublet",
-                 wake_theta: float | None = None):
+                 wake_theta: float | None = None, wake_far: bool = True):
         self.body = body
         self.state = body.unsteady(rho=rho)
         self.n_gauss = require_int_range("n_gauss", n_gauss, 2, 200)
@@ -504,6 +608,8 @@ class BodyCoupling:
                                  f"{', '.join(WAKE_POTENTIALS)}")
         self.wake_potential = wake_potential
         self.wake_theta = _theta("wake_theta", wake_theta)
+        self.wake_far = bool(wake_far)
+        self._far: dict[bool, HarmonicFarField] = {}  # per symmetry: half or all points
         m = body.mesh
         self._lo = m.vertices.min(axis=0)
         self._hi = m.vertices.max(axis=0)
@@ -607,7 +713,13 @@ class BodyCoupling:
         xc = mesh.centroids[rows] @ R.T + p
         a_bw = np.concatenate([_bound_potential(xc, s, symmetry) for s in surfaces], axis=1)
         if self.wake_potential == "doublet":
-            phi_w = wake_potential_doublet(xc, surfaces, symmetry, self.wake_theta)
+            far = None
+            if self.wake_far:
+                if symmetry not in self._far:
+                    self._far[symmetry] = HarmonicFarField(mesh.centroids[rows])
+                far = self._far[symmetry]
+            phi_w = wake_potential_doublet(xc, surfaces, symmetry, self.wake_theta, far,
+                                           None if far is None else far.centre_b @ R.T + p)
         else:
             phi_w = wake_potential_line(xc, surfaces, t, options, symmetry, self.n_gauss,
                                         self.length, self.core_sq)
@@ -729,6 +841,10 @@ class CoupledUVLMBody(UVLMAero):
             blocks of :data:`WAKE_BLOCK` wake rings as multipoles beyond that opening
             criterion (:func:`sheet_potential`; faster, with the error measured in
             docs/validation/panel.md sec. 5).
+        wake_far: True (default): the potential of the wake rows beyond
+            :data:`WAKE_FAR_RATIO` body radii by its :class:`HarmonicFarField` (exact values
+            at a few body points, solid harmonics to degree :data:`WAKE_FAR_DEGREE`); False:
+            every body point sees every ring.
 
     The wrench on joint 1 is the body's (about the body origin, body frame); the wing joints
     carry the wings' as in :class:`UVLMAero`.  ``coupling`` (:class:`BodyCoupling`) holds the
@@ -745,7 +861,7 @@ class CoupledUVLMBody(UVLMAero):
                  record_frames: bool = False, n_axial: int = 32, n_circ: int = 20,
                  mesh: SurfaceMesh | None = None, n_gauss: int = 16,
                  wake_potential: str = "doublet", wings: bool = True,
-                 wake_theta: float | None = None):
+                 wake_theta: float | None = None, wake_far: bool = True):
         super().__init__(nc, ns, options, half_model, record_frames)
         self.n_axial = require_int_range("n_axial", n_axial, 4, 400)
         self.n_circ = require_int_range("n_circ", n_circ, 4, 400)
@@ -756,6 +872,7 @@ class CoupledUVLMBody(UVLMAero):
                                  f"{', '.join(WAKE_POTENTIALS)}")
         self.wake_potential = wake_potential
         self.wake_theta = _theta("wake_theta", wake_theta)
+        self.wake_far = bool(wake_far)
         self.wings = bool(wings)
         self.panel_body: PanelBody | None = None
         self.coupling: BodyCoupling | None = None
@@ -780,7 +897,7 @@ class CoupledUVLMBody(UVLMAero):
         offset = float(np.median(self.panel_body.mesh.diameters))
         self.coupling = BodyCoupling(self.panel_body, self.options.rho, self.n_gauss,
                                      float(np.max(pf.y) - np.min(pf.y)), offset,
-                                     self.wake_potential, self.wake_theta)
+                                     self.wake_potential, self.wake_theta, self.wake_far)
         return _CoupledSolver(self.lattices, self.options, self.half_model, self.coupling)
 
     def _body_pose(self, q: np.ndarray, v: np.ndarray):

@@ -383,3 +383,61 @@ def test_fast_atan2_is_libm_to_round_off():
     got = np.array([_atan2(a, b) for a, b in zip(y.ravel(), x.ravel(), strict=True)])
     assert np.all(np.abs(got - ref.ravel()) <= 4e-16 * np.maximum(np.abs(ref.ravel()), 1e-300))
     assert math.isclose(_atan2(1.0, 0.0), math.pi / 2)
+
+
+def test_harmonic_far_field_of_the_wake(hawkmoth):
+    """The far wake's potential over the body by solid harmonics fitted at 98 body points
+    (HarmonicFarField, the default of the coupled model) against the exact sum at all 320
+    half-body collocation points of the 32 x 20 body, for a long warped wake sheet and its
+    image shed beside the body and trailing 0.4 m behind it (83 % of its rows far): 1e-6 of
+    max |Φ| (measured 2.0e-7; 1.5e-6 for the real wake after three wingbeats at 4 m/s,
+    docs/validation/panel.md sec. 5); a far field at a 10x larger radius (no far rows) is
+    the exact sum."""
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    from insectdyn.aero.coupled import HarmonicFarField, wake_potential_doublet  # noqa: PLC0415
+    from insectdyn.aero.mesh import body_mesh  # noqa: PLC0415
+
+    cen = body_mesh(hawkmoth, 32, 20).centroids
+    pts = cen[cen[:, 1] >= 0]
+    rng = np.random.default_rng(4)
+    nr, ns = 100, 8
+    s, y = np.meshgrid(np.linspace(0, 0.4, nr + 1), np.linspace(0.004, 0.05, ns + 1),
+                       indexing="ij")
+    grid = np.stack([-0.01 - s, y, 0.01 * np.sin(40 * s) - 0.1 * s], axis=-1)
+    grid += 5e-4 * rng.standard_normal(grid.shape)
+    gamma = 1e-3 * np.cos(25 * s[:-1, :-1]) * (1 - (y[:-1, :-1] / 0.06) ** 2)
+    surf = [SimpleNamespace(n_rows=nr, wake_verts=grid, wake_gamma=gamma, sign=1.0)]
+    far = HarmonicFarField(pts)
+    assert far.far_rows(grid, far.centre_b).mean() > 0.7
+    ref = wake_potential_doublet(pts, surf, True)
+    got = wake_potential_doublet(pts, surf, True, far=far, centre=far.centre_b)
+    assert np.abs(got - ref).max() < 1e-6 * np.abs(ref).max()
+    none = HarmonicFarField(pts, ratio=30.0)
+    assert not none.far_rows(grid, none.centre_b).any()
+    same = wake_potential_doublet(pts, surf, True, far=none, centre=none.centre_b)
+    assert np.abs(same - ref).max() < 1e-14 * np.abs(ref).max()
+
+
+def test_no_penetration_with_the_far_wake(hawkmoth):
+    """A longer march (4 m/s, 30 steps: the oldest wake rows 20 cm behind the body, beyond
+    the harmonic far field's radius, asserted) with a 24 x 16 body (192 half-body points, so
+    the far field is in use; at 12 x 8 it has no fewer points to fit at and is off): the joint
+    system's residual stays below 1e-10, and the Dirichlet condition recomputed with the
+    exact wake sheets vanishes to the far field's error, 1e-6 of max |Φ_wake| (measured
+    1.8e-7)."""
+    speed = 4.0
+    kin4 = trim(hawkmoth, speed, aero="qs").kinematics
+    aero = CoupledUVLMBody(nc=4, ns=4, n_axial=24, n_circ=16).bind(hawkmoth)
+    march(hawkmoth, kin4, aero, 30, speed=speed)
+    c, sol = aero.coupling, aero.solver
+    far = c._far[True]
+    assert far.coarse is not None
+    R, p = c.pose[:2]
+    centre = far.centre_b @ R.T + p
+    assert any(far.far_rows(s.wake_verts[: s.n_rows + 1], centre).any() for s in sol._surf)
+    assert c.residual < 1e-10
+    S, xc, phi = _body_rows_without_wakes(aero)
+    wake = sum(sheet_potential(xc, s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows],
+                               s.sign, m) for s in sol._surf for m in (False, True))
+    assert np.abs(phi + wake).max() < 1e-6 * np.abs(wake).max()
