@@ -56,10 +56,14 @@ half model) and the body doublets μ; the body sources are known, σ = n·v_b (e
 Wake potential on the body.  Default (``wake_potential="doublet"``): the wakes are doublet
 sheets (a vortex ring equals a constant doublet panel, K&P sec. 10.4.2) and their potential is
 the exact solid angle of each ring × Γ/4π (:func:`wake_potential_doublet`), like the bound
-rings' (corner offsets once per sheet vertex and point, one atan2 per ring: :func:`_atan2`;
-optionally, ``wake_theta``, blocks of :data:`WAKE_BLOCK` rings as multipoles, which pays only
-at an error of 6e-3 of the largest potential at θ = 0.25 for the hawkmoth's wake:
-docs/validation/panel.md sec. 5, Cost).  ``"line"``: the paper's eq. 10,
+rings' (corner offsets once per sheet vertex and point, one atan2 per ring: :func:`_atan2`).
+The wake rows farther than :data:`WAKE_FAR_RATIO` body radii from the body centre (most of a
+forward-flight wake) are evaluated at 98 body points only and carried to the others by a
+least-squares fit of solid harmonics (:class:`HarmonicFarField`; 1.5e-6 of max |Φ_wake|
+for the hawkmoth's wake at 4 m/s; ``wake_far=False``: every point sees every ring).
+Optionally, ``wake_theta``, blocks of :data:`WAKE_BLOCK` rings as multipoles, which pays only
+at an error of 6e-3 of the largest potential at θ = 0.25 for the hawkmoth's wake
+(docs/validation/panel.md sec. 5, Cost).  ``"line"``: the paper's eq. 10,
 Φ_w(P) = -∫_0^∞ u_w(P + s d)·d ds along the ray d = +z (inertial, up; the wakes are shed
 backward and convect down), Gauss--Legendre in ξ with
 s = L (1+ξ)/(1-ξ), L the wing length (:func:`wake_potential_line`); with vortex cores the
@@ -363,9 +367,6 @@ def sheet_potential(points: np.ndarray, grid: np.ndarray, gamma: np.ndarray, sig
     g = np.array(grid, dtype=float)
     if mirror:
         g[..., 1] *= -1.0
-    c0, c1, c2, c3 = g[:-1, :-1], g[1:, :-1], g[1:, 1:], g[:-1, 1:]  # circulation order
-    area = 0.5 * np.cross(c2 - c0, c3 - c1)
-    cen = 0.25 * (c0 + c1 + c2 + c3)
     gam = np.ascontiguousarray(gamma, dtype=float)
     fac = sign * (1.0 if mirror else -1.0) / _FOUR_PI  # the image circulates the other way
     pts = np.ascontiguousarray(points, dtype=float)
@@ -375,6 +376,9 @@ def sheet_potential(points: np.ndarray, grid: np.ndarray, gamma: np.ndarray, sig
         segs = np.stack([np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)], axis=1)
         return _sheet_potential_exact(pts, g, gam, fac, segs.astype(np.int64))
     gam = np.where(keep[:, None], gam, 0.0)
+    c0, c1, c2, c3 = g[:-1, :-1], g[1:, :-1], g[1:, 1:], g[:-1, 1:]  # circulation order
+    area = 0.5 * np.cross(c2 - c0, c3 - c1)
+    cen = 0.25 * (c0 + c1 + c2 + c3)
     kr, kc = int(block[0]), int(block[1])
     C, rad, M, Q = _block_moments(g, gam, cen, area, kr, kc)
     return _sheet_potential_sum(pts, g, gam, fac, kr, kc, C, (rad / theta) ** 2, M, Q)
