@@ -78,8 +78,9 @@ class PanelBody:
     points: :meth:`steady`, :meth:`added_mass`, :meth:`unsteady`; for a coupled model
     :meth:`induced_velocity`, :meth:`induced_potential`, :meth:`influence` (body on other
     points) and the ``extra_potential`` argument of :meth:`PanelBodyState.step` (other elements
-    on the body).  Other elements' singularities given as flat panels (e.g. a wing's vortex
-    rings, which equal doublet panels) can be evaluated at ``mesh.centroids`` with
+    on the body); :meth:`half_system` for potentials symmetric in y = 0.  Other elements'
+    singularities given as flat panels (e.g. a wing's vortex rings, which equal doublet panels)
+    can be evaluated at ``mesh.centroids`` with
     :func:`insectdyn.aero.panel_kernels.potential_matrices` / ``velocity_matrices``.
     """
 
