@@ -19,15 +19,24 @@ half model) and the body doublets μ; the body sources are known, σ = n·v_b (e
   relative residual (both block rows) is checked every step (:attr:`BodyCoupling.residual`).
 - Half model: the body is modelled whole (it is symmetric about its x-z plane, which is the
   symmetry plane of the flight); the image wing's bound rings and the image wakes enter the
-  body's Dirichlet rows like the real ones, so μ comes out symmetric.
+  body's Dirichlet rows like the real ones, so their potential and their part of μ are
+  symmetric.  For a mirror-symmetric mesh (:func:`~insectdyn.aero.panel.mirror_panels`) that
+  part is solved on one panel of each mirror pair (:meth:`PanelBody.half_system`,
+  ``D_h = D_same + D_mirror``, the exact reduction): ``A_bw`` and Φ_wake are evaluated at
+  half the collocation points and ``Z`` costs a quarter; the sources' part ``D⁻¹(-Sσ)`` is
+  solved whole (any body motion).  The residual is checked on every body row.
 - Body pressure p_ref - p by eq. 11 with ∂Φ/∂t = -dμ/dt from the μ history
   (:class:`~insectdyn.aero.panel.PanelBodyState`, fed with the wings' and wakes' potential), the
   body wrench (eq. 12) about the body origin on the free-flyer joint (joint 1, body frame).
 - Wing loads: the Bernoulli pressure jump sees the body's induced velocity at the collocation
   points too (so ``load_method="bernoulli"`` only).
 - Wake convection: the body's sources and doublets of the previous level induce velocity at
-  the wake vertices (the wake goes around the body).  A convected wake vertex that lands inside
-  the body is pushed out: moved along the outward normal of the nearest panel (by centroid) to
+  the wake vertices (the wake goes around the body), the body's panels grouped in clusters of
+  at most 32 that act through their multipole beyond the opening criterion
+  :data:`BODY_THETA` (:meth:`PanelBody.induced_velocity`; error 1.6e-4 of the largest
+  velocity against the panel-by-panel sum, below that sum's own far-field error, tested).
+  A convected wake vertex that lands inside the body is pushed out: moved along the
+  outward normal of the nearest panel (by centroid) to
   ``push_offset`` outside that panel's plane (default: the median body panel diameter, so that
   the panels resolve the pushed filament's field), re-tested, and counted in
   :attr:`BodyCoupling.n_pushed`; a vertex still inside after three pushes rejects the step
@@ -47,8 +56,16 @@ half model) and the body doublets μ; the body sources are known, σ = n·v_b (e
 Wake potential on the body.  Default (``wake_potential="doublet"``): the wakes are doublet
 sheets (a vortex ring equals a constant doublet panel, K&P sec. 10.4.2) and their potential is
 the exact solid angle of each ring × Γ/4π (:func:`wake_potential_doublet`), like the bound
-rings'.  ``"line"``: the paper's eq. 10, Φ_w(P) = -∫_0^∞ u_w(P + s d)·d ds along the ray d = +z
-(inertial, up; the wakes are shed backward and convect down), Gauss--Legendre in ξ with
+rings' (corner offsets once per sheet vertex and point, one atan2 per ring: :func:`_atan2`).
+The wake rows farther than :data:`WAKE_FAR_RATIO` body radii from the body centre (most of a
+forward-flight wake) are evaluated at 98 body points only and carried to the others by a
+least-squares fit of solid harmonics (:class:`HarmonicFarField`; 1.5e-6 of max |Φ_wake|
+for the hawkmoth's wake at 4 m/s; ``wake_far=False``: every point sees every ring).
+Optionally, ``wake_theta``, blocks of :data:`WAKE_BLOCK` rings as multipoles, which pays only
+at an error of 6e-3 of the largest potential at θ = 0.25 for the hawkmoth's wake
+(docs/validation/panel.md sec. 5, Cost).  ``"line"``: the paper's eq. 10,
+Φ_w(P) = -∫_0^∞ u_w(P + s d)·d ds along the ray d = +z (inertial, up; the wakes are shed
+backward and convect down), Gauss--Legendre in ξ with
 s = L (1+ξ)/(1-ξ), L the wing length (:func:`wake_potential_line`); with vortex cores the
 integrand stays finite near a filament.  Where the ray does cross a wake ring (the freshly
 shed wake above the body at the dorsal reversal) the integral misses the potential jump across
@@ -81,9 +98,10 @@ from insectdyn.aero.uvlm.surfaces import _Surface
 from insectdyn.aero.uvlm.wake import _pack_vertices, _velocity
 from insectdyn.aero.uvlm_model import UVLMAero
 from insectdyn.errors import ParameterError, StepRejected
-from insectdyn.validation import require_int_range
+from insectdyn.validation import require_int_range, require_range
 
-__all__ = ["WAKE_POTENTIALS", "BodyCoupling", "CoupledUVLMBody", "ring_potential_matrix",
+__all__ = ["BODY_THETA", "BodyCoupling", "CoupledUVLMBody", "HarmonicFarField", "WAKE_BLOCK",
+           "WAKE_FAR_DEGREE", "WAKE_FAR_RATIO", "WAKE_POTENTIALS", "ring_potential_matrix",
            "sheet_potential", "wake_potential_doublet", "wake_potential_line"]
 
 _RESIDUAL_TOL = 1e-10
@@ -97,26 +115,64 @@ _FOUR_PI = 4.0 * np.pi
 # potentials of vortex-ring sheets
 # ---------------------------------------------------------------------------------------------
 @njit(cache=True, inline="always")
-def _tri(p, ax, ay, az, bx, by, bz, cx, cy, cz):
-    """Solid angle at p of the triangle a, b, c (positive on the side of (b-a)x(c-a))."""
-    x1, y1, z1 = ax - p[0], ay - p[1], az - p[2]
-    x2, y2, z2 = bx - p[0], by - p[1], bz - p[2]
-    x3, y3, z3 = cx - p[0], cy - p[1], cz - p[2]
-    return pk._tri_omega(x1, y1, z1, math.sqrt(x1 * x1 + y1 * y1 + z1 * z1),
-                         x2, y2, z2, math.sqrt(x2 * x2 + y2 * y2 + z2 * z2),
-                         x3, y3, z3, math.sqrt(x3 * x3 + y3 * y3 + z3 * z3))
+def _tri_parts(a, b, c):
+    """Numerator and denominator of van Oosterom & Strackee's tan(Ω/2) of the triangle with
+    corner offsets a, b, c (x, y, z, length each): Ω = -2 atan2(num, den) (panel_kernels)."""
+    num = (a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
+           + a[2] * (b[0] * c[1] - b[1] * c[0]))
+    den = (a[3] * b[3] * c[3] + (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) * c[3]
+           + (a[0] * c[0] + a[1] * c[1] + a[2] * c[2]) * b[3]
+           + (b[0] * c[0] + b[1] * c[1] + b[2] * c[2]) * a[3])
+    return num, den
 
 
 @njit(cache=True, inline="always")
-def _ring_omega(p, g, i, j, ys):
-    """Solid angle at p of ring (i, j) of grid g, corners (i,j) (i+1,j) (i+1,j+1) (i,j+1)
-    (the circulation order of a ring of sign +1), y mirrored by ys; two triangles."""
-    ax, ay, az = g[i, j, 0], ys * g[i, j, 1], g[i, j, 2]
-    bx, by, bz = g[i + 1, j, 0], ys * g[i + 1, j, 1], g[i + 1, j, 2]
-    cx, cy, cz = g[i + 1, j + 1, 0], ys * g[i + 1, j + 1, 1], g[i + 1, j + 1, 2]
-    dx, dy, dz = g[i, j + 1, 0], ys * g[i, j + 1, 1], g[i, j + 1, 2]
-    return (_tri(p, ax, ay, az, bx, by, bz, cx, cy, cz)
-            + _tri(p, ax, ay, az, cx, cy, cz, dx, dy, dz))
+def _atan2(y, x):
+    """atan2 to round-off (2.2e-16 relative, tested), cheaper than libm's on the far rings:
+    for x > 0 the odd series to t⁷ where |t| = |y/x| < 1e-2 (next term t⁹/9: < 1.2e-17 t),
+    else Cephes' atan (S. L. Moshier, *Methods and Programs for Mathematical Functions*, 1989:
+    reduction to |t| <= 0.66 and a 4/5 rational fit); libm's atan2 for x <= 0."""
+    if x <= 0.0:
+        return math.atan2(y, x)
+    t = y / x
+    if abs(t) < 1e-2:
+        t2 = t * t
+        return t * (1.0 - t2 * (1.0 / 3.0 - t2 * (0.2 - t2 / 7.0)))
+    sign = 1.0
+    if t < 0.0:
+        sign, t = -1.0, -t
+    if t > 2.41421356237309504880:  # tan(3π/8)
+        y0, t, extra = 0.5 * math.pi, -1.0 / t, 6.123233995736765886130e-17
+    elif t <= 0.66:
+        y0, extra = 0.0, 0.0
+    else:
+        y0, t, extra = 0.25 * math.pi, (t - 1.0) / (t + 1.0), 0.5 * 6.123233995736765886130e-17
+    z = t * t
+    p = ((((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z
+           - 7.500855792314704667340e1) * z - 1.228866684490136173410e2) * z
+         - 6.485021904942025371773e1)
+    q = (((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z
+           + 4.328810604912902668951e2) * z + 4.853903996359136964868e2) * z
+         + 1.945506571482613964425e2)
+    return sign * (y0 + (t * z * p / q + t) + extra)
+
+
+@njit(cache=True, inline="always")
+def _quad_omega(a, b, c, d):
+    """Solid angle of the ring a, b, c, d (corner offsets and lengths): the triangles (a, b, c)
+    and (a, c, d); with both denominators positive (each half-angle in (-π/2, π/2)) their sum
+    is one atan2 of the product of the two complex numbers den + i num."""
+    n1, d1 = _tri_parts(a, b, c)
+    n2, d2 = _tri_parts(a, c, d)
+    return _omega_nd(n1, d1, n2, d2)
+
+
+@njit(cache=True, inline="always")
+def _omega_nd(n1, d1, n2, d2):
+    """Ω of a ring from its two triangles' tan(Ω/2) numerators and denominators."""
+    if d1 > 0.0 and d2 > 0.0:
+        return -2.0 * _atan2(n1 * d2 + d1 * n2, d1 * d2 - n1 * n2)
+    return -2.0 * (_atan2(n1, d1) + _atan2(n2, d2))
 
 
 @njit(cache=True, parallel=True)
@@ -126,9 +182,17 @@ def _ring_potential_matrix(points, grid, mirror):
     ysign = -1.0 if mirror else 1.0
     fac = (1.0 if mirror else -1.0) / (4.0 * np.pi)  # the image ring circulates the other way
     for m in prange(points.shape[0]):
+        p = points[m]
+        buf = np.empty((nr + 1, ns + 1, 4))  # corner offsets and lengths, once per vertex
+        for i in range(nr + 1):
+            for j in range(ns + 1):
+                x, y, z = grid[i, j, 0] - p[0], ysign * grid[i, j, 1] - p[1], grid[i, j, 2] - p[2]
+                v = buf[i, j]
+                v[0], v[1], v[2], v[3] = x, y, z, math.sqrt(x * x + y * y + z * z)
         for i in range(nr):
             for j in range(ns):
-                out[m, i * ns + j] = fac * _ring_omega(points[m], grid, i, j, ysign)
+                out[m, i * ns + j] = fac * _quad_omega(buf[i, j], buf[i + 1, j],
+                                                       buf[i + 1, j + 1], buf[i, j + 1])
     return out
 
 
@@ -145,48 +209,179 @@ def ring_potential_matrix(points: np.ndarray, grid: np.ndarray, sign: float = 1.
 
 
 @njit(cache=True, parallel=True)
-def _sheet_potential_sum(points, g, gamma, fac, cen, area, far2):
-    """Σ_rings fac Γ Ω at each point; rings with |P - c|² > far2 (per ring) as point doublets
-    Ω = A·(P - c)/|P - c|³ (A the vector area, c the centroid)."""
+def _sheet_potential_exact(points, g, gamma, fac, segs):
+    """Σ_rings fac Γ Ω at each point over the ring rows of the ranges ``segs`` (k, 2), every
+    ring exact.  Laid out for SIMD: the corner offsets and lengths of a range's vertices in
+    flat arrays, then the two triangles' numerators and denominators of every ring in one
+    loop (ring r = i (S+1) + j has corners r, r+S+1, r+S+2, r+1; j = S is a dummy of zero
+    circulation, so the loop has no gaps), then the atan2s."""
     nr, ns = gamma.shape
+    w = ns + 1
+    nv = (nr + 1) * w
+    gf = g.reshape(nv, 3)
+    gam = np.zeros(nr * w)
+    for i in range(nr):
+        for j in range(ns):
+            gam[i * w + j] = gamma[i, j]
+    npt = points.shape[0]
+    out = np.zeros(npt)
+    chunk = 32  # points per scratch allocation
+    for c in prange((npt + chunk - 1) // chunk):
+        X, Y, Z, L = np.zeros(nv + 1), np.zeros(nv + 1), np.zeros(nv + 1), np.ones(nv + 1)
+        n1, d1 = np.empty(nr * w), np.empty(nr * w)
+        n2, d2 = np.empty(nr * w), np.empty(nr * w)
+        for m in range(c * chunk, min(npt, (c + 1) * chunk)):
+            px, py, pz = points[m, 0], points[m, 1], points[m, 2]
+            acc = 0.0
+            for k in range(segs.shape[0]):
+                acc += _rows_omega(px, py, pz, gf, gam, w, segs[k, 0], segs[k, 1], X, Y, Z,
+                                   L, n1, d1, n2, d2)
+            out[m] = fac * acc
+    return out
+
+
+@njit(cache=True, inline="always")
+def _rows_omega(px, py, pz, gf, gam, w, i0, i1, X, Y, Z, L, n1, d1, n2, d2):
+    """Σ Γ Ω at p over the ring rows i0 <= i < i1 (:func:`_sheet_potential_exact`)."""
+    for v in range(i0 * w, (i1 + 1) * w):
+        x, y, z = gf[v, 0] - px, gf[v, 1] - py, gf[v, 2] - pz
+        X[v], Y[v], Z[v] = x, y, z
+        L[v] = math.sqrt(x * x + y * y + z * z)
+    for r in range(i0 * w, i1 * w):
+        a, b, cc, d = r, r + w, r + w + 1, r + 1
+        ax, ay, az, al = X[a], Y[a], Z[a], L[a]
+        bx, by, bz, bl = X[b], Y[b], Z[b], L[b]
+        cx, cy, cz, cl = X[cc], Y[cc], Z[cc], L[cc]
+        dx, dy, dz, dl = X[d], Y[d], Z[d], L[d]
+        ac = ax * cx + ay * cy + az * cz
+        n1[r] = (ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz)
+                 + az * (bx * cy - by * cx))
+        d1[r] = (al * bl * cl + (ax * bx + ay * by + az * bz) * cl + ac * bl
+                 + (bx * cx + by * cy + bz * cz) * al)
+        n2[r] = (ax * (cy * dz - cz * dy) + ay * (cz * dx - cx * dz)
+                 + az * (cx * dy - cy * dx))
+        d2[r] = (al * cl * dl + ac * dl + (ax * dx + ay * dy + az * dz) * cl
+                 + (cx * dx + cy * dy + cz * dz) * al)
+    acc = 0.0
+    for r in range(i0 * w, i1 * w):
+        acc += gam[r] * _omega_nd(n1[r], d1[r], n2[r], d2[r])
+    return acc
+
+
+@njit(cache=True)
+def _block_moments(g, gamma, cen, area, kr, kc):
+    """Per block of ``kr`` x ``kc`` rings of a sheet: centre C (mean ring centroid), radius
+    (farthest block vertex from C), dipole moment M = Σ Γ A and first moment
+    Q_kl = Σ Γ A_k (c - C)_l (A the ring's vector area, c its centroid)."""
+    nr, ns = gamma.shape
+    br, bc = (nr + kr - 1) // kr, (ns + kc - 1) // kc
+    C = np.zeros((br, bc, 3))
+    rad = np.zeros((br, bc))
+    M = np.zeros((br, bc, 3))
+    Q = np.zeros((br, bc, 3, 3))
+    for bi in range(br):
+        i0, i1 = bi * kr, min(nr, (bi + 1) * kr)
+        for bj in range(bc):
+            j0, j1 = bj * kc, min(ns, (bj + 1) * kc)
+            for i in range(i0, i1):
+                for j in range(j0, j1):
+                    C[bi, bj] += cen[i, j]
+            C[bi, bj] /= (i1 - i0) * (j1 - j0)
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
+                    d = g[i, j] - C[bi, bj]
+                    rad[bi, bj] = max(rad[bi, bj], math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2))
+            for i in range(i0, i1):
+                for j in range(j0, j1):
+                    d = cen[i, j] - C[bi, bj]
+                    for k in range(3):
+                        ga = gamma[i, j] * area[i, j, k]
+                        M[bi, bj, k] += ga
+                        for m in range(3):
+                            Q[bi, bj, k, m] += ga * d[m]
+    return C, rad, M, Q
+
+
+@njit(cache=True, parallel=True)
+def _sheet_potential_sum(points, g, gamma, fac, kr, kc, C, open2, M, Q):
+    """Σ_rings fac Γ Ω at each point: exact solid angles of the rings of every block whose
+    centre is within sqrt(open2) of the point, the block's multipole beyond (to the first
+    moment: Ω = M·d/r³ - tr Q/r³ + 3 dᵀQd/r⁵, d = P - C, r = |d|)."""
+    nr, ns = gamma.shape
+    br, bc = open2.shape
     out = np.zeros(points.shape[0])
     for m in prange(points.shape[0]):
         p = points[m]
+        buf = np.empty((kr + 1, kc + 1, 4))
         acc = 0.0
-        for i in range(nr):
-            for j in range(ns):
-                dx, dy, dz = p[0] - cen[i, j, 0], p[1] - cen[i, j, 1], p[2] - cen[i, j, 2]
+        for bi in range(br):
+            for bj in range(bc):
+                dx, dy, dz = p[0] - C[bi, bj, 0], p[1] - C[bi, bj, 1], p[2] - C[bi, bj, 2]
                 d2 = dx * dx + dy * dy + dz * dz
-                if d2 > far2[i, j]:
-                    om = (area[i, j, 0] * dx + area[i, j, 1] * dy + area[i, j, 2] * dz) / (
+                if d2 > open2[bi, bj]:
+                    q = Q[bi, bj]
+                    dqd = (dx * (q[0, 0] * dx + q[0, 1] * dy + q[0, 2] * dz)
+                           + dy * (q[1, 0] * dx + q[1, 1] * dy + q[1, 2] * dz)
+                           + dz * (q[2, 0] * dx + q[2, 1] * dy + q[2, 2] * dz))
+                    md = M[bi, bj, 0] * dx + M[bi, bj, 1] * dy + M[bi, bj, 2] * dz
+                    acc += (md - q[0, 0] - q[1, 1] - q[2, 2] + 3.0 * dqd / d2) / (
                         d2 * math.sqrt(d2))
-                else:
-                    om = _ring_omega(p, g, i, j, 1.0)
-                acc += gamma[i, j] * om
+                else:  # exact: corner offsets and lengths once per vertex of the block
+                    i0, j0 = bi * kr, bj * kc
+                    i1, j1 = min(nr, i0 + kr), min(ns, j0 + kc)
+                    for i in range(i0, i1 + 1):
+                        for j in range(j0, j1 + 1):
+                            x, y, z = g[i, j, 0] - p[0], g[i, j, 1] - p[1], g[i, j, 2] - p[2]
+                            v = buf[i - i0, j - j0]
+                            v[0], v[1], v[2], v[3] = x, y, z, math.sqrt(x * x + y * y + z * z)
+                    for i in range(i1 - i0):
+                        for j in range(j1 - j0):
+                            acc += gamma[i0 + i, j0 + j] * _quad_omega(
+                                buf[i, j], buf[i + 1, j], buf[i + 1, j + 1], buf[i, j + 1])
         out[m] = fac * acc
     return out
 
 
+#: Blocks (rows x columns of rings) of the sheet potential's optional multipole; its error
+#: against the exact solid angles, against the opening criterion θ, is measured in
+#: docs/validation/panel.md sec. 5 (second order: too slow to converge to pay at the
+#: hawkmoth's wake, so the coupled model uses the exact sum).
+WAKE_BLOCK = (4, 4)
+#: Opening criterion of the body's panel clusters for its velocity at the wake vertices
+#: (PanelBody.induced_velocity): the error, 3e-4 of the largest body-induced velocity at
+#: wake-like points, is that of the per-panel far field it replaces (docs/validation/panel.md
+#: sec. 5, tests/aero/test_panel.py).
+BODY_THETA = 0.1
+
+
 def sheet_potential(points: np.ndarray, grid: np.ndarray, gamma: np.ndarray, sign: float = 1.0,
-                    mirror: bool = False, far_field: float | None = None) -> np.ndarray:
+                    mirror: bool = False, theta: float | None = None,
+                    block: tuple[int, int] = WAKE_BLOCK,
+                    rows: np.ndarray | None = None) -> np.ndarray:
     """Direct doublet (solid-angle) potential ``(m,)`` of a ring sheet with circulations
     ``gamma`` ``(R, S)`` (or of its image): the reference of the line integral of eq. 10.
-    ``far_field``: rings farther than that many ring diameters are point doublets (their
-    error is of order (diameter / distance)², as the body panels' far field,
-    :data:`insectdyn.aero.panel_kernels.FAR_FIELD`); None: every ring exact."""
+    ``theta``: blocks of ``block`` rings seen from a point farther than their radius / θ
+    are one multipole (dipole and first moment of the ring dipoles A Γ, so the error is of
+    order θ² of the block's potential); None: every ring exact.  ``rows``: a mask ``(R,)``
+    of the ring rows to include (default all)."""
     g = np.array(grid, dtype=float)
     if mirror:
         g[..., 1] *= -1.0
-    c0, c1, c2, c3 = g[:-1, :-1], g[1:, :-1], g[1:, 1:], g[:-1, 1:]  # circulation order
-    d1, d2 = c2 - c0, c3 - c1
-    area = 0.5 * np.cross(d1, d2)
-    cen = 0.25 * (c0 + c1 + c2 + c3)
-    diam2 = np.maximum((d1 * d1).sum(-1), (d2 * d2).sum(-1))
-    far2 = np.full(diam2.shape, np.inf) if far_field is None else far_field**2 * diam2
+    gam = np.ascontiguousarray(gamma, dtype=float)
     fac = sign * (1.0 if mirror else -1.0) / _FOUR_PI  # the image circulates the other way
     pts = np.ascontiguousarray(points, dtype=float)
-    return _sheet_potential_sum(pts, g, np.ascontiguousarray(gamma, dtype=float), fac, cen,
-                                area, far2)
+    keep = np.ones(len(gam), dtype=bool) if rows is None else np.asarray(rows, dtype=bool)
+    if theta is None:  # contiguous ranges [i0, i1) of the kept rows
+        edges = np.diff(np.r_[0, keep.astype(np.int8), 0])
+        segs = np.stack([np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)], axis=1)
+        return _sheet_potential_exact(pts, g, gam, fac, segs.astype(np.int64))
+    gam = np.where(keep[:, None], gam, 0.0)
+    c0, c1, c2, c3 = g[:-1, :-1], g[1:, :-1], g[1:, 1:], g[:-1, 1:]  # circulation order
+    area = 0.5 * np.cross(c2 - c0, c3 - c1)
+    cen = 0.25 * (c0 + c1 + c2 + c3)
+    kr, kc = int(block[0]), int(block[1])
+    C, rad, M, Q = _block_moments(g, gam, cen, area, kr, kc)
+    return _sheet_potential_sum(pts, g, gam, fac, kr, kc, C, (rad / theta) ** 2, M, Q)
 
 
 @njit(cache=True, inline="always")
@@ -237,18 +432,105 @@ def _gauss_ray(n: int, length: float) -> tuple[np.ndarray, np.ndarray]:
     return s, w * 2 * length / (1 - xi) ** 2
 
 
-def wake_potential_doublet(points: np.ndarray, surfaces, symmetry: bool) -> np.ndarray:
+#: Far field of the wakes' potential on the body (:class:`HarmonicFarField`): rows of wake
+#: rings farther than this many body radii from the body centre, and the degree of the solid
+#: harmonics that carry their potential over the body.
+WAKE_FAR_RATIO = 3.0
+WAKE_FAR_DEGREE = 6
+
+
+class HarmonicFarField:
+    """The far wake's potential over the body from its exact values at a few body points.
+
+    The potential of the wake rings outside a ball of radius ``ratio x r_b`` about the body
+    centre c (r_b the largest distance of ``points_b`` from c) is harmonic inside that ball,
+    so over the body it is a sum of solid harmonics r^l Y_lm about c whose terms fall as
+    ``ratio^-l`` (the interior expansion of a potential, Jackson, *Classical
+    Electrodynamics*, 3rd ed., sec. 3.6): the solid harmonics up to ``degree`` fitted by least
+    squares to the exact values at ``2 (degree + 1)²`` of the points (farthest-point sampled)
+    give it at all of them, ``Φ_far = W Φ_far[coarse]`` with ``W`` built once in the body
+    frame (the harmonics of a degree are closed under rotation).  Error against the exact sum
+    for the hawkmoth's wake at 4 m/s: 1.8e-6 of max |Φ_wake| (docs/validation/panel.md
+    sec. 5, tests/aero/test_coupled.py).
+
+    Args:
+        points_b: the evaluation points in the body frame ``(n, 3)``.
+        ratio, degree: far-field distance in body radii and harmonic degree.
+    """
+
+    def __init__(self, points_b: np.ndarray, ratio: float = WAKE_FAR_RATIO,
+                 degree: int = WAKE_FAR_DEGREE):
+        pts = np.asarray(points_b, dtype=float)
+        self.centre_b = 0.5 * (pts.max(axis=0) + pts.min(axis=0))
+        radius = float(np.linalg.norm(pts - self.centre_b, axis=1).max())
+        self.r_far = ratio * radius
+        k = 2 * (degree + 1) ** 2
+        self.coarse = _farthest_points(pts, k) if k < len(pts) else None
+        if self.coarse is not None:
+            H = _solid_harmonics((pts - self.centre_b) / radius, degree)
+            self.W = H @ np.linalg.pinv(H[self.coarse])
+
+    def far_rows(self, grid: np.ndarray, centre: np.ndarray) -> np.ndarray:
+        """Rows ``(R,)`` of a ring grid ``(R+1, S+1, 3)`` whose every ring lies outside the
+        far-field ball about ``centre`` (centroid distance minus the ring's radius)."""
+        cen = 0.25 * (grid[:-1, :-1] + grid[1:, :-1] + grid[1:, 1:] + grid[:-1, 1:])
+        rad = np.max([np.linalg.norm(c - cen, axis=-1) for c in
+                      (grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:])], axis=0)
+        return np.all(np.linalg.norm(cen - centre, axis=-1) - rad > self.r_far, axis=1)
+
+
+def _farthest_points(pts: np.ndarray, k: int) -> np.ndarray:
+    """Indices of k well-spread points: greedy farthest-point sampling from the point
+    farthest from the mean."""
+    idx = [int(np.argmax(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))]
+    d = np.linalg.norm(pts - pts[idx[0]], axis=1)
+    for _ in range(k - 1):
+        idx.append(int(np.argmax(d)))
+        d = np.minimum(d, np.linalg.norm(pts - pts[idx[-1]], axis=1))
+    return np.array(idx)
+
+
+def _solid_harmonics(x: np.ndarray, degree: int) -> np.ndarray:
+    """Real solid harmonics r^l Re/Im Y_lm (0 <= m <= l <= degree) at points ``(n, 3)``:
+    ``(n, (degree + 1)²)``."""
+    from scipy.special import sph_harm_y
+
+    r = np.linalg.norm(x, axis=1)
+    th = np.arccos(np.clip(x[:, 2] / np.maximum(r, 1e-300), -1.0, 1.0))
+    ph = np.arctan2(x[:, 1], x[:, 0])
+    cols = []
+    for n in range(degree + 1):
+        for m in range(n + 1):
+            y = sph_harm_y(n, m, th, ph) * r**n
+            cols += [y.real] + ([y.imag] if m else [])
+    return np.array(cols).T
+
+
+def wake_potential_doublet(points: np.ndarray, surfaces, symmetry: bool,
+                           theta: float | None = None, far: HarmonicFarField | None = None,
+                           centre: np.ndarray | None = None) -> np.ndarray:
     """Wake potential ``(m,)`` at ``points`` as the direct solid-angle potential of the wakes'
-    doublet sheets (and images), :func:`sheet_potential`, rings beyond ``FAR_FIELD`` diameters
-    as point doublets."""
+    doublet sheets (and images), :func:`sheet_potential`: exact, or with ``theta`` blocks of
+    :data:`WAKE_BLOCK` rings as multipoles beyond that opening criterion; with ``far`` (built
+    for these ``points``, body centre at ``centre``) the far rows' potential by its
+    :class:`HarmonicFarField`."""
+    use_far = far is not None and far.coarse is not None
     out = np.zeros(len(points))
+    out_c = np.zeros(len(far.coarse)) if use_far else None
     for s in surfaces:
         if s.n_rows > 0:
+            grid, gam = s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows]
             for mirror in (False, True) if symmetry else (False,):
-                out += sheet_potential(points, s.wake_verts[: s.n_rows + 1],
-                                       s.wake_gamma[: s.n_rows], s.sign, mirror,
-                                       pk.FAR_FIELD)
-    return out
+                rows = None
+                if use_far:
+                    g = grid * np.array([1.0, -1.0, 1.0]) if mirror else grid
+                    far_rows = far.far_rows(g, centre)
+                    rows = ~far_rows
+                    if far_rows.any():
+                        out_c += sheet_potential(points[far.coarse], grid, gam, s.sign, mirror,
+                                                 theta, rows=far_rows)
+                out += sheet_potential(points, grid, gam, s.sign, mirror, theta, rows=rows)
+    return out + far.W @ out_c if use_far else out
 
 
 def _floor_cores(sheets, core_sq: float):
@@ -296,6 +578,11 @@ def wake_potential_line(points: np.ndarray, surfaces, t: float, options, symmetr
     return phi
 
 
+def _theta(name: str, value: float | None) -> float | None:
+    """An opening criterion: None (exact) or a number in (0, 1]."""
+    return None if value is None else require_range(name, value, 0.0, 1.0, lo_open=True)
+
+
 # ---------------------------------------------------------------------------------------------
 # the body in the UVLM
 # ---------------------------------------------------------------------------------------------
@@ -308,10 +595,12 @@ class BodyCoupling:
         n_gauss: Gauss nodes of the wake-potential line integral (eq. 10).
         length: scale L of the line integral's mapping to infinity (m), e.g. the wing length.
         push_offset: distance outside the surface a wake vertex is put when pushed out (m).
+        wake_potential, wake_theta, wake_far: as :class:`CoupledUVLMBody`.
     """
 
     def __init__(self, body: PanelBody, rho: float, n_gauss: int, length: float,
-                 push_offset: float, wake_potential: str = "doublet"):
+                 push_offset: float, wake_potential: str = "doublet",
+                 wake_theta: float | None = None, wake_far: bool = True):
         self.body = body
         self.state = body.unsteady(rho=rho)
         self.n_gauss = require_int_range("n_gauss", n_gauss, 2, 200)
@@ -322,6 +611,9 @@ class BodyCoupling:
             raise ParameterError(f"wake_potential: {wake_potential!r}; allowed: "
                                  f"{', '.join(WAKE_POTENTIALS)}")
         self.wake_potential = wake_potential
+        self.wake_theta = _theta("wake_theta", wake_theta)
+        self.wake_far = bool(wake_far)
+        self._far: dict[bool, HarmonicFarField] = {}  # per symmetry: half or all points
         m = body.mesh
         self._lo = m.vertices.min(axis=0)
         self._hi = m.vertices.max(axis=0)
@@ -366,7 +658,7 @@ class BodyCoupling:
         tic = time.perf_counter()
         R = self.pose_prev[0]
         xb = self.to_body(x, self.pose_prev)
-        u = self.body.induced_velocity(xb, self.sigma_prev, self.mu_prev) @ R.T
+        u = self.body.induced_velocity(xb, self.sigma_prev, self.mu_prev, BODY_THETA) @ R.T
         self._tick("body-on-wake", tic)
         return u
 
@@ -408,8 +700,7 @@ class BodyCoupling:
         normals = np.concatenate([s.normals for s in surfaces])
         xb, nb = self.to_body(colloc), normals @ R
         clip = self.inside(xb)
-        clip |= np.concatenate([self.inside(self.to_body(_corners(s))).reshape(-1, 4).any(axis=1)
-                                for s in surfaces])
+        clip |= np.concatenate([_corners_inside(s, self) for s in surfaces])
         self.n_clipped += int(clip.sum())
         self.clipped = [clip[o:o + s.n] for s, o in
                         zip(surfaces, np.cumsum([0] + [s.n for s in surfaces]), strict=False)]
@@ -418,19 +709,36 @@ class BodyCoupling:
         u_src_b = np.einsum("ijk,j->ik", vs, sigma)
         b_w = b_w - np.einsum("ik,ik->i", u_src_b, nb)
         tic = self._tick("body-on-wing", tic)
-        # wings' bound rings (and images) and wakes on the body collocation points
-        xc = mesh.centroids @ R.T + p
+        # wings' bound rings (and images) and wakes on the body collocation points; in the
+        # half model their potential is symmetric in y, so it is needed, and the body rows
+        # solved, at one panel of each mirror pair only (PanelBody.half_system)
+        half = body.half_system() if symmetry else None
+        rows = slice(None) if half is None else half[0]
+        xc = mesh.centroids[rows] @ R.T + p
         a_bw = np.concatenate([_bound_potential(xc, s, symmetry) for s in surfaces], axis=1)
         if self.wake_potential == "doublet":
-            phi_w = wake_potential_doublet(xc, surfaces, symmetry)
+            far = None
+            if self.wake_far:
+                if symmetry not in self._far:
+                    self._far[symmetry] = HarmonicFarField(mesh.centroids[rows])
+                far = self._far[symmetry]
+            phi_w = wake_potential_doublet(xc, surfaces, symmetry, self.wake_theta, far,
+                                           None if far is None else far.centre_b @ R.T + p)
         else:
             phi_w = wake_potential_line(xc, surfaces, t, options, symmetry, self.n_gauss,
                                         self.length, self.core_sq)
         tic = self._tick("wing-and-wake-on-body", tic)
         S, D = body.influence_matrices
-        rhs_b = -(S @ sigma) - phi_w
-        mu0 = lu_solve(body._lu, rhs_b)
-        Z = lu_solve(body._lu, a_bw)
+        s_sigma = S @ sigma
+        if half is None:
+            expand = slice(None)
+            mu0 = lu_solve(body._lu, -s_sigma - phi_w)
+            Z = lu_solve(body._lu, a_bw)
+        else:  # the sources' part for any σ on the whole body, the symmetric rest halved
+            _, expand, inv_h = half
+            y = inv_h @ np.column_stack([a_bw, phi_w])
+            mu0 = lu_solve(body._lu, -s_sigma) - y[expand, -1]
+            Z = y[expand, :-1]
         a_wb[clip] = 0.0
         b_w[clip] = 0.0
         a = a_ww - a_wb @ Z
@@ -439,19 +747,20 @@ class BodyCoupling:
         gam, _ = kernels.solve_dense(np.ascontiguousarray(a),
                                      np.ascontiguousarray(b_w - a_wb @ mu0))
         mu = mu0 - Z @ gam
-        # residual of the whole system (both block rows), relative
+        extra = (a_bw @ gam + phi_w)[expand]  # the wings' and wakes' potential, every panel
+        # residual of the whole system (both block rows, every body row), relative
         a_full = a_ww.copy()
         a_full[clip] = 0.0
         a_full[clip, np.flatnonzero(clip)] = 1.0
         r_w = a_full @ gam + a_wb @ mu - b_w
-        r_b = a_bw @ gam + D @ mu - rhs_b
-        scale = max(np.abs(b_w).max(), np.abs(rhs_b).max(), 1e-300)
+        r_b = D @ mu + s_sigma + extra
+        scale = max(np.abs(b_w).max(), np.abs(s_sigma + phi_w[expand]).max(), 1e-300)
         self.residual = float(max(np.abs(r_w).max(), np.abs(r_b).max()) / scale)
         if not (np.isfinite(self.residual) and self.residual <= _RESIDUAL_TOL):
             raise StepRejected(f"t = {t:.6g} s: wing-body solve failed, relative residual "
                                f"{self.residual:.3g} (allowed {_RESIDUAL_TOL})")
         self.sigma, self.mu = sigma, mu
-        self.extra_potential = a_bw @ gam + phi_w
+        self.extra_potential = extra
         self.u_wing = (u_src_b + np.einsum("ijk,j->ik", vd, mu)) @ R.T
         self._tick("solve", tic)
         return gam
@@ -461,7 +770,8 @@ class BodyCoupling:
         state to ``t``."""
         tic = time.perf_counter()
         _, _, v, om = self.pose
-        self.result = self.state.step(t, v, om, extra_potential=self.extra_potential)
+        self.result = self.state.step(t, v, om, extra_potential=self.extra_potential,
+                                      mu=self.mu)
         self.sigma, self.mu = self.result.sigma, self.result.mu
         self.sigma_prev, self.mu_prev, self.pose_prev = self.sigma, self.mu, self.pose
         self._tick("pressure", tic)
@@ -473,11 +783,12 @@ class BodyCoupling:
         return now
 
 
-def _corners(s: _Surface) -> np.ndarray:
-    """Per panel, whether any of its 4 lattice corners (at the pose) lies inside: (n, 4, 3)."""
-    c = s.lattice.corners @ s.R.T + s.p
-    quad = np.stack([c[:-1, :-1], c[:-1, 1:], c[1:, 1:], c[1:, :-1]], axis=2)
-    return quad.reshape(-1, 3)
+def _corners_inside(s: _Surface, c: BodyCoupling) -> np.ndarray:
+    """Per panel of a lattice, whether any of its 4 corners (at the pose) lies inside the
+    body: ``(n,)``; each lattice corner tested once."""
+    cor = s.lattice.corners
+    ins = c.inside(c.to_body(cor.reshape(-1, 3) @ s.R.T + s.p)).reshape(cor.shape[:2])
+    return (ins[:-1, :-1] | ins[:-1, 1:] | ins[1:, 1:] | ins[1:, :-1]).ravel()
 
 
 def _bound_potential(xc: np.ndarray, s: _Surface, symmetry: bool) -> np.ndarray:
@@ -530,6 +841,14 @@ class CoupledUVLMBody(UVLMAero):
             integral of the (cored) wake velocity (module doc, docs/validation/panel.md sec. 5).
         wings: False: the body alone in the coupled model's frames and time march (no lattice;
             a check against the panel method's own entry points).
+        wake_theta: None (default): the wakes' doublet potential exact; a value in (0, 1]:
+            blocks of :data:`WAKE_BLOCK` wake rings as multipoles beyond that opening
+            criterion (:func:`sheet_potential`; faster, with the error measured in
+            docs/validation/panel.md sec. 5).
+        wake_far: True (default): the potential of the wake rows beyond
+            :data:`WAKE_FAR_RATIO` body radii by its :class:`HarmonicFarField` (exact values
+            at a few body points, solid harmonics to degree :data:`WAKE_FAR_DEGREE`); False:
+            every body point sees every ring.
 
     The wrench on joint 1 is the body's (about the body origin, body frame); the wing joints
     carry the wings' as in :class:`UVLMAero`.  ``coupling`` (:class:`BodyCoupling`) holds the
@@ -545,7 +864,8 @@ class CoupledUVLMBody(UVLMAero):
     def __init__(self, nc: int = 4, ns: int = 8, options=None, half_model: bool = True,
                  record_frames: bool = False, n_axial: int = 32, n_circ: int = 20,
                  mesh: SurfaceMesh | None = None, n_gauss: int = 16,
-                 wake_potential: str = "doublet", wings: bool = True):
+                 wake_potential: str = "doublet", wings: bool = True,
+                 wake_theta: float | None = None, wake_far: bool = True):
         super().__init__(nc, ns, options, half_model, record_frames)
         self.n_axial = require_int_range("n_axial", n_axial, 4, 400)
         self.n_circ = require_int_range("n_circ", n_circ, 4, 400)
@@ -555,6 +875,8 @@ class CoupledUVLMBody(UVLMAero):
             raise ParameterError(f"wake_potential: {wake_potential!r}; allowed: "
                                  f"{', '.join(WAKE_POTENTIALS)}")
         self.wake_potential = wake_potential
+        self.wake_theta = _theta("wake_theta", wake_theta)
+        self.wake_far = bool(wake_far)
         self.wings = bool(wings)
         self.panel_body: PanelBody | None = None
         self.coupling: BodyCoupling | None = None
@@ -579,7 +901,7 @@ class CoupledUVLMBody(UVLMAero):
         offset = float(np.median(self.panel_body.mesh.diameters))
         self.coupling = BodyCoupling(self.panel_body, self.options.rho, self.n_gauss,
                                      float(np.max(pf.y) - np.min(pf.y)), offset,
-                                     self.wake_potential)
+                                     self.wake_potential, self.wake_theta, self.wake_far)
         return _CoupledSolver(self.lattices, self.options, self.half_model, self.coupling)
 
     def _body_pose(self, q: np.ndarray, v: np.ndarray):
@@ -597,7 +919,7 @@ class CoupledUVLMBody(UVLMAero):
         if self.wings:
             super().commit(t, q, v)
             return
-        c.extra_potential = np.zeros(self.panel_body.mesh.n_panels)
+        c.extra_potential, c.mu = np.zeros(self.panel_body.mesh.n_panels), None  # solved there
         c.pressure(t)
         self._t_prev, self._wrench_prev = self._t_last, self._wrench
         self._t_last = t

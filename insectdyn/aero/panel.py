@@ -9,7 +9,7 @@ Everything is in the body axes of the mesh (SI).  Φ is the disturbance potentia
   collocation points approached from inside, eq. 5 discretised with constant-strength flat
   panels: ``Σ_j D_kj μ_j = -Σ_j S_kj σ_j - Φ_extra,k``, with the unit influences of
   :mod:`insectdyn.aero.panel_kernels` (D_kk = 1/2).  D depends only on the rigid mesh and is
-  LU-factorised once (``scipy.linalg.lu_factor``) when the :class:`PanelBody` is built.
+  LU-factorised once (``insectdyn.aero.kernels.lu_factor``) when the :class:`PanelBody` is built.
   ``Φ_extra`` is the potential that other elements (wings, wakes) induce at the collocation
   points; it enters the Dirichlet condition only, because Φ_i = 0 holds for the total potential
   and σ = n·v_b already satisfies the total Neumann condition (eq. 2).
@@ -79,8 +79,9 @@ class PanelBody:
     points: :meth:`steady`, :meth:`added_mass`, :meth:`unsteady`; for a coupled model
     :meth:`induced_velocity`, :meth:`induced_potential`, :meth:`influence` (body on other
     points) and the ``extra_potential`` argument of :meth:`PanelBodyState.step` (other elements
-    on the body).  Other elements' singularities given as flat panels (e.g. a wing's vortex
-    rings, which equal doublet panels) can be evaluated at ``mesh.centroids`` with
+    on the body); :meth:`half_system` for potentials symmetric in y = 0.  Other elements'
+    singularities given as flat panels (e.g. a wing's vortex rings, which equal doublet panels)
+    can be evaluated at ``mesh.centroids`` with
     :func:`insectdyn.aero.panel_kernels.potential_matrices` / ``velocity_matrices``.
     """
 
@@ -100,6 +101,8 @@ class PanelBody:
         # differently with the BLAS thread count, and a Dask worker (one BLAS thread) must give
         # the serial run's numbers bit for bit (tests/study/test_dask.py)
         self._lu = kernels.lu_factor(D)
+        self._half = None  # the symmetric half system (built on first use, half_system)
+        self._clusters = _clusters(mesh)
         self._nb, self._gw = _gradient_operator(mesh)
         # generalised normals of unit translations and rotations about the origin
         self._g6 = np.hstack([mesh.normals, np.cross(mesh.centroids, mesh.normals)])
@@ -110,6 +113,35 @@ class PanelBody:
         """(S, D): unit source and doublet potentials of every panel (columns) at every
         collocation point (rows, inside limit), the blocks of a joint wing-body system."""
         return self._S, self._D
+
+    def half_system(self):
+        """The Dirichlet rows reduced by the mesh's mirror symmetry in y = 0, or None if the
+        mesh is not symmetric (:func:`mirror_panels`).
+
+        A potential field that is symmetric in y (the image wing and wakes of a half model)
+        gives a symmetric μ: μ_j = μ_j' for a panel j and its mirror j'.  The unknowns are
+        then one μ per mirror orbit and the rows those of one representative panel each:
+        ``D_h = D[rep] E`` with ``E`` (n, n_h) the 0/1 expansion ``μ = μ_h[orbit]`` (so
+        ``D_h[a, b] = D[rep_a, j] + D[rep_a, j']``), the exact reduction of the full system.
+        Returns ``(rep, orbit, D_h⁻¹)``: representative panels ``(n_h,)``, the orbit of every
+        panel ``(n,)`` and the explicit inverse of ``D_h``, built once (per step a matmul with
+        it is cheaper than the LU's triangular solves: 0.19 against 0.40 ms for 33 right-hand
+        sides, 320 rows, measured)."""
+        if self._half is None:
+            mirror = mirror_panels(self.mesh)
+            if mirror is None:
+                self._half = False
+            else:
+                n = self.mesh.n_panels
+                rep = np.flatnonzero(np.arange(n) <= mirror)
+                orbit = np.empty(n, dtype=np.int64)
+                orbit[rep] = np.arange(len(rep))
+                orbit[mirror[rep]] = np.arange(len(rep))
+                D_h = np.zeros((len(rep), len(rep)))
+                np.add.at(D_h.T, orbit, self._D[rep].T)  # D[rep] @ E, E the expansion
+                inv = lu_solve(kernels.lu_factor(D_h), np.eye(len(rep)))  # (see __init__)
+                self._half = (rep, orbit, inv)
+        return self._half or None
 
     def solve_mu(self, sigma: np.ndarray, extra_potential: np.ndarray | None = None):
         """Doublet strengths from the Dirichlet condition (eq. 3, 5) for sources ``sigma``
@@ -196,9 +228,18 @@ class PanelBody:
             out.append(a)
         return out[0], out[1]
 
-    def induced_velocity(self, points, sigma, mu) -> np.ndarray:
-        """Velocity ``(m, 3)`` induced at ``points`` by the body's sources and doublets."""
-        return pk.induced_velocity(_points(points), *self._strengths(sigma, mu), *self._geo)
+    def induced_velocity(self, points, sigma, mu, theta: float | None = None) -> np.ndarray:
+        """Velocity ``(m, 3)`` induced at ``points`` by the body's sources and doublets;
+        ``theta``: clusters of about :data:`CLUSTER_SIZE` panels seen from a point farther
+        than their radius / θ act through their multipole
+        (:func:`insectdyn.aero.panel_kernels.induced_velocity_clustered`, error of order θ²
+        of their velocity)."""
+        pts, (sigma, mu) = _points(points), self._strengths(sigma, mu)
+        if theta is None:
+            return pk.induced_velocity(pts, sigma, mu, *self._geo)
+        order, starts, C, rad = self._clusters
+        return pk.induced_velocity_clustered(pts, sigma, mu, *self._geo, order, starts, C,
+                                             (rad / theta) ** 2)
 
     def induced_potential(self, points, sigma, mu) -> np.ndarray:
         """Potential ``(m,)`` induced at ``points`` (off the surface) by the body's panels."""
@@ -232,10 +273,13 @@ class PanelBodyState:
         self._mu: list[np.ndarray] = []
 
     def step(self, t: float, v_body_b, omega_b=(0.0, 0.0, 0.0),
-             extra_potential: np.ndarray | None = None) -> PanelResult:
+             extra_potential: np.ndarray | None = None,
+             mu: np.ndarray | None = None) -> PanelResult:
         """Solve at time ``t`` for the body velocity ``v_body_b`` (its origin relative to the
         still air, body axes) and angular velocity ``omega_b``; ``extra_potential`` ``(n,)`` is
-        the potential induced at the collocation points by other elements (wings, wakes).
+        the potential induced at the collocation points by other elements (wings, wakes);
+        ``mu``: the doublets of these sources and ``extra_potential`` if a joint solve has them
+        already (then not solved again).
 
         Other elements enter through their potential only: Φ_i = 0 holds for the total
         potential, so σ = n·v_b stays the Neumann condition (eq. 2) and the outer surface
@@ -248,7 +292,7 @@ class PanelBodyState:
         b = self.body
         vb = b.body_velocity(_vec3("v_body_b", v_body_b), _vec3("omega_b", omega_b))
         sigma = np.einsum("ij,ij->i", b.mesh.normals, vb)
-        mu = b.solve_mu(sigma, extra_potential)
+        mu = b.solve_mu(sigma, extra_potential) if mu is None else b._strengths(sigma, mu)[1]
         dmu = self._dmu_dt(float(t), mu)
         self._t = (self._t + [float(t)])[-2:]
         self._mu = (self._mu + [mu])[-2:]
@@ -263,6 +307,49 @@ class PanelBodyState:
         h2 = self._t[-1] - self._t[-2]
         return ((2 * h1 + h2) / (h1 * (h1 + h2)) * mu - (h1 + h2) / (h1 * h2) * self._mu[-1]
                 + h1 / (h2 * (h1 + h2)) * self._mu[-2])
+
+
+#: Panels per cluster of the body's multipole (PanelBody.induced_velocity): at most this many.
+CLUSTER_SIZE = 32
+
+
+def _clusters(mesh: SurfaceMesh, size: int = CLUSTER_SIZE):
+    """Panels grouped by recursive bisection of their centroids at the median of the longest
+    extent, until a group has at most ``size``: the panel order ``(n,)``, group starts
+    ``(k+1,)``, centres (mean centroid) ``(k, 3)`` and radii (farthest corner) ``(k,)``."""
+    groups, todo = [], [np.arange(mesh.n_panels)]
+    while todo:
+        g = todo.pop()
+        if len(g) <= size:
+            groups.append(g)
+            continue
+        c = mesh.centroids[g]
+        ax = int(np.argmax(np.ptp(c, axis=0)))
+        k = np.argsort(c[:, ax], kind="stable")
+        todo += [g[k[: len(g) // 2]], g[k[len(g) // 2:]]]
+    centres = np.array([mesh.centroids[g].mean(axis=0) for g in groups])
+    rad = np.array([np.linalg.norm(mesh.corners[g] - c, axis=-1).max()
+                    for g, c in zip(groups, centres, strict=True)])
+    starts = np.cumsum([0] + [len(g) for g in groups]).astype(np.int64)
+    return np.concatenate(groups).astype(np.int64), starts, centres, rad
+
+
+def mirror_panels(mesh: SurfaceMesh, rtol: float = 1e-9) -> np.ndarray | None:
+    """Index ``(n,)`` of each panel's mirror image in the plane y = 0 (itself for a panel the
+    plane cuts in two halves), or None if the mesh is not mirror symmetric: every panel's
+    mirrored corners must match another panel's corners within ``rtol`` of the body size."""
+    from scipy.spatial import cKDTree
+
+    flip = np.array([1.0, -1.0, 1.0])
+    tol = rtol * float(np.ptp(mesh.vertices, axis=0).max())
+    dist, k = cKDTree(mesh.centroids).query(mesh.centroids * flip)
+    if dist.max() > tol or np.any(k[k] != np.arange(mesh.n_panels)):
+        return None
+    mc = mesh.corners * flip  # each mirrored corner must be one of the partner's corners
+    gap = np.linalg.norm(mc[:, :, None, :] - mesh.corners[k][:, None, :, :], axis=-1)
+    if gap.min(axis=2).max() > tol or np.abs(mesh.normals * flip - mesh.normals[k]).max() > 1e-9:
+        return None
+    return k
 
 
 def _points(points) -> np.ndarray:

@@ -315,3 +315,129 @@ def test_bad_input(hawkmoth):
         CoupledUVLMBody(options=UVLMOptions(load_method="kutta_joukowski")).bind(hawkmoth)
     with pytest.raises(ParameterError, match="SurfaceMesh"):
         CoupledUVLMBody(mesh="body.stl").bind(hawkmoth)
+
+
+def _flat_sheet(rng, nr=6, ns=5):
+    grid = np.zeros((nr + 1, ns + 1, 3))
+    grid[..., 0], grid[..., 1] = np.meshgrid(np.arange(nr + 1.0), np.arange(ns + 1.0),
+                                             indexing="ij")
+    grid[..., :2] += 0.2 * rng.uniform(-1, 1, grid[..., :2].shape)  # irregular, flat quads
+    return grid
+
+
+def test_sheet_potential_equals_the_doublet_panels():
+    """The ring sheet's exact potential (per-vertex offsets, one atan2 per ring where both
+    triangles' denominators are positive, two elsewhere) against the panel method's own
+    doublet panel of unit strength (panel_kernels, -Ω/4π) for a flat irregular sheet, at
+    points near it on both sides and in its plane beside it: 1e-12 relative."""
+    rng = np.random.default_rng(5)
+    grid = _flat_sheet(rng)
+    gamma = rng.standard_normal((6, 5))
+    pts = np.c_[rng.uniform(-1, 7, 60), rng.uniform(-1, 6, 60), rng.uniform(-0.3, 0.3, 60)]
+    pts[:10, 2] = 0.0
+    pts[:10, 0] = -0.5 - rng.uniform(0, 1, 10)  # in the plane, outside the sheet
+    c = np.stack([grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:]], axis=2)
+    c = c.reshape(-1, 4, 3)
+    nrm = np.cross(c[:, 2] - c[:, 0], c[:, 3] - c[:, 1])
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    ref = np.array([sum(g * pk.panel_potential_exact(p, cj, 4, nj, cj.mean(axis=0))[1]
+                        for g, cj, nj in zip(gamma.ravel(), c, nrm, strict=True))
+                    for p in pts])
+    got = sheet_potential(pts, grid, gamma)
+    assert np.abs(got - ref).max() < 1e-12 * np.abs(ref).max()
+
+
+def test_sheet_multipole_converges_to_the_exact_potential():
+    """The optional block multipole of a wake sheet (sheet_potential(theta), dipole and first
+    moment of 4 x 4 ring blocks) against the exact solid angles, at points around the head of
+    a long warped sheet: the error falls by more than 3 when θ halves (0.4 -> 0.2 -> 0.1) and
+    a θ below every block's distance ratio gives the exact sum to 1e-13."""
+    rng = np.random.default_rng(2)
+    nr, ns = 60, 8
+    grid = np.zeros((nr + 1, ns + 1, 3))
+    s, y = np.meshgrid(np.arange(nr + 1.0), np.linspace(0, 5, ns + 1), indexing="ij")
+    grid[..., 0], grid[..., 1] = s, y
+    grid[..., 2] = 0.8 * np.sin(0.4 * s) + 0.05 * y**2
+    grid += 0.05 * rng.standard_normal(grid.shape)
+    gamma = np.cos(0.3 * s[:-1, :-1]) * (1 + 0.2 * y[:-1, :-1])
+    pts = np.c_[rng.uniform(-4, 2, 80), rng.uniform(-1, 6, 80), rng.uniform(-3, 3, 80)]
+    ref = sheet_potential(pts, grid, gamma)
+    scale = np.abs(ref).max()
+    err = [np.abs(sheet_potential(pts, grid, gamma, theta=th) - ref).max() / scale
+           for th in (0.4, 0.2, 0.1)]
+    assert err[0] > 3 * err[1] > 9 * err[2] > 0
+    tiny = sheet_potential(pts, grid, gamma, theta=1e-3)
+    assert np.abs(tiny - ref).max() < 1e-13 * scale
+
+
+def test_fast_atan2_is_libm_to_round_off():
+    """The solid angles' atan2 (series for small |y/x|, Cephes' atan, libm for x <= 0) equals
+    math.atan2 to 4e-16 relative over 12 decades of both arguments and both signs."""
+    import math  # noqa: PLC0415
+
+    from insectdyn.aero.coupled import _atan2  # noqa: PLC0415
+
+    v = np.r_[np.linspace(-3, 3, 601), np.logspace(-12, 12, 301), -np.logspace(-12, 12, 301)]
+    y, x = np.meshgrid(v, v)
+    ref = np.arctan2(y, x)
+    got = np.array([_atan2(a, b) for a, b in zip(y.ravel(), x.ravel(), strict=True)])
+    assert np.all(np.abs(got - ref.ravel()) <= 4e-16 * np.maximum(np.abs(ref.ravel()), 1e-300))
+    assert math.isclose(_atan2(1.0, 0.0), math.pi / 2)
+
+
+def test_harmonic_far_field_of_the_wake(hawkmoth):
+    """The far wake's potential over the body by solid harmonics fitted at 98 body points
+    (HarmonicFarField, the default of the coupled model) against the exact sum at all 320
+    half-body collocation points of the 32 x 20 body, for a long warped wake sheet and its
+    image shed beside the body and trailing 0.4 m behind it (83 % of its rows far): 1e-6 of
+    max |Φ| (measured 2.0e-7; 1.5e-6 for the real wake after three wingbeats at 4 m/s,
+    docs/validation/panel.md sec. 5); a far field at a 10x larger radius (no far rows) is
+    the exact sum."""
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    from insectdyn.aero.coupled import HarmonicFarField, wake_potential_doublet  # noqa: PLC0415
+    from insectdyn.aero.mesh import body_mesh  # noqa: PLC0415
+
+    cen = body_mesh(hawkmoth, 32, 20).centroids
+    pts = cen[cen[:, 1] >= 0]
+    rng = np.random.default_rng(4)
+    nr, ns = 100, 8
+    s, y = np.meshgrid(np.linspace(0, 0.4, nr + 1), np.linspace(0.004, 0.05, ns + 1),
+                       indexing="ij")
+    grid = np.stack([-0.01 - s, y, 0.01 * np.sin(40 * s) - 0.1 * s], axis=-1)
+    grid += 5e-4 * rng.standard_normal(grid.shape)
+    gamma = 1e-3 * np.cos(25 * s[:-1, :-1]) * (1 - (y[:-1, :-1] / 0.06) ** 2)
+    surf = [SimpleNamespace(n_rows=nr, wake_verts=grid, wake_gamma=gamma, sign=1.0)]
+    far = HarmonicFarField(pts)
+    assert far.far_rows(grid, far.centre_b).mean() > 0.7
+    ref = wake_potential_doublet(pts, surf, True)
+    got = wake_potential_doublet(pts, surf, True, far=far, centre=far.centre_b)
+    assert np.abs(got - ref).max() < 1e-6 * np.abs(ref).max()
+    none = HarmonicFarField(pts, ratio=30.0)
+    assert not none.far_rows(grid, none.centre_b).any()
+    same = wake_potential_doublet(pts, surf, True, far=none, centre=none.centre_b)
+    assert np.abs(same - ref).max() < 1e-14 * np.abs(ref).max()
+
+
+def test_no_penetration_with_the_far_wake(hawkmoth):
+    """A longer march (4 m/s, 30 steps: the oldest wake rows 20 cm behind the body, beyond
+    the harmonic far field's radius, asserted) with a 24 x 16 body (192 half-body points, so
+    the far field is in use; at 12 x 8 it has no fewer points to fit at and is off): the joint
+    system's residual stays below 1e-10, and the Dirichlet condition recomputed with the
+    exact wake sheets vanishes to the far field's error, 1e-6 of max |Φ_wake| (measured
+    1.8e-7)."""
+    speed = 4.0
+    kin4 = trim(hawkmoth, speed, aero="qs").kinematics
+    aero = CoupledUVLMBody(nc=4, ns=4, n_axial=24, n_circ=16).bind(hawkmoth)
+    march(hawkmoth, kin4, aero, 30, speed=speed)
+    c, sol = aero.coupling, aero.solver
+    far = c._far[True]
+    assert far.coarse is not None
+    R, p = c.pose[:2]
+    centre = far.centre_b @ R.T + p
+    assert any(far.far_rows(s.wake_verts[: s.n_rows + 1], centre).any() for s in sol._surf)
+    assert c.residual < 1e-10
+    S, xc, phi = _body_rows_without_wakes(aero)
+    wake = sum(sheet_potential(xc, s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows],
+                               s.sign, m) for s in sol._surf for m in (False, True))
+    assert np.abs(phi + wake).max() < 1e-6 * np.abs(wake).max()
