@@ -236,6 +236,21 @@ def test_uvlm_pair_gives_the_half_model_longitudinal_numbers(hawkmoth, trims):
         stability(hawkmoth, tr, aero=UVLMAero(nc=2, ns=4), dof=6)
 
 
+def test_coupled_pair_dof6_decouples(hawkmoth):
+    """dof=6 works with every model, the body panel method included: ``uvlm+body`` as the
+    explicit pair (both wings, whole body; coarse 2 x 4 lattice, 12 x 8 body, 16 steps) at the
+    QS trim kinematics of 2 m/s. The trim is symmetric, so the longitudinal-lateral
+    cross-derivatives vanish (measured 1.9e-11 of the largest; asserted 1e-9) and all eight
+    eigenvalues are finite."""
+    from insectdyn.aero.coupled import CoupledUVLMBody
+
+    tr = trim(hawkmoth, 2.0, n_steps=16)
+    aero = CoupledUVLMBody(nc=2, ns=4, n_axial=12, n_circ=8, half_model=False)
+    st = stability(hawkmoth, tr, aero=aero, dof=6)
+    assert st.cross_derivatives()["relative"] <= 1e-9
+    assert len(st.eigenvalues) == 8 and np.isfinite(st.eigenvalues).all()
+
+
 def test_cli_stability_dof6_prints_lateral_modes(capsys):
     from insectdyn.cli import main
 
