@@ -14,6 +14,19 @@ Ellington 1997a, not tabulated numbers), and between them they move all three tr
 mid-downstroke incidence is measured (30–40°, Willmott & Ellington 1997b) and moves ᾱ only; the
 deviation is a guess of a few degrees that moves f and ᾱ like Φ does.
 
+For a model without a CasADi form (``"uvlm"``) a Jacobian of re-trims costs three trims of
+minutes each per iterate, so :func:`fit_broyden` solves the same problem with one trim per
+iterate: the initial Jacobian J₀ is the quasi-steady implicit one at the same inputs (cheap;
+the two wing models agree on χ and Φ within about 15 %, not on β — docs/validation.md), and
+each re-trim updates it by Broyden's rank-one formula (Broyden 1965, "good" update)
+
+    J ← J + (ΔT − J Δθ) Δθᵀ / (Δθᵀ Δθ),
+
+so that J Δθ = ΔT holds for the last step. The step is the bounded linear least-squares
+solution min ‖J Δθ + r‖ over θ + Δθ inside the ranges and inside a box trust region
+(``scipy.optimize.lsq_linear``, BVLS), which keeps the bounds exactly; a step that does not
+lower ‖r‖ is rejected and halves the box. Each re-trim is warm-started from the previous trim.
+
 When the root lies outside the ranges the fit stops on a bound; its residual then says how far
 the trim stays from the paper, and the preset records it (``inside_range = false``). The result
 is a separate preset section ``calibrated-<aero>`` with provenance "fitted to the paper's
@@ -24,15 +37,17 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+import time
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, lsq_linear
 
-from insectdyn.errors import ParameterError
+from insectdyn.aero.base import resolve_aero
+from insectdyn.errors import ConvergenceError, ParameterError
 from insectdyn.flight.results import Progress, TrimResult, no_progress, with_trim
 from insectdyn.flight.sensitivity import trim_sensitivity
 from insectdyn.kinematics.presets import (
@@ -91,12 +106,44 @@ def paper_targets(speed: float) -> tuple[float, float, float]:
 
 def _trim_at(model: InsectModel, speed: float, aero: str, preset: str,
              overrides: dict[str, float], start: TrimResult | None) -> TrimResult:
+    """The ``aero`` trim with ``preset`` and ``overrides``, warm-started from ``start`` (its
+    f, φ̄, ᾱ and, for a model without a CasADi form, its body state) when given."""
     from insectdyn.flight.trim import trim
+    from insectdyn.flight.trim_numeric import trim_numeric
 
     kin = kinematics_preset(speed, model.geometry.planform.r2, preset, overrides)
-    if start is not None:
-        kin = with_trim(kin, start.parameters)
-    return trim(model, speed, aero=aero, kinematics=kin, tol=1e-13)
+    if start is None:
+        return trim(model, speed, aero=aero, kinematics=kin, tol=1e-13)
+    kin = with_trim(kin, start.parameters)
+    if resolve_aero(aero, model).has_casadi_form:
+        return trim(model, speed, aero=aero, kinematics=kin, tol=1e-13)
+    return trim_numeric(model, speed, aero, method="periodic",
+                        initial=replace(start, kinematics=kin), n_steps=start.n_steps)
+
+
+def _box(speed: float, inputs: tuple[str, ...], preset: str):
+    """(preset columns, lower and upper range bounds of ``inputs`` at ``speed``)."""
+    if not 1 <= len(inputs) <= 3:
+        raise ParameterError(f"inputs: {len(inputs)} given; a fit takes 1 to 3 per speed")
+    col = preset_columns(speed, preset)
+    ranges = preset_ranges(preset)
+    sp = preset_speeds()
+    lo = np.array([np.interp(speed, sp, ranges[n].lo) for n in inputs])
+    hi = np.array([np.interp(speed, sp, ranges[n].hi) for n in inputs])
+    return col, lo, hi
+
+
+def _outputs(tr: TrimResult) -> np.ndarray:
+    return np.array([tr.frequency_hz, tr.phi_mean_deg, tr.alpha_mean_deg])
+
+
+def _speed_fit(speed, inputs, x, col, lo, hi, target, tr) -> SpeedFit:
+    at_bound = [n for n, v, a, b in zip(inputs, x, lo, hi, strict=True)
+                if min(v - a, b - v) <= 1e-9 * max(1.0, abs(v))]
+    return SpeedFit(speed, dict(zip(inputs, map(float, x), strict=True)),
+                    {n: col[n] for n in inputs},
+                    {n: (float(a), float(b)) for n, a, b in zip(inputs, lo, hi, strict=True)},
+                    tuple(target), tuple(map(float, _outputs(tr))), at_bound)
 
 
 def fit_speed(model: InsectModel, speed: float, aero: str = "qs",
@@ -105,15 +152,13 @@ def fit_speed(model: InsectModel, speed: float, aero: str = "qs",
               tol: float = 1e-12, progress: Progress = no_progress) -> SpeedFit:
     """Fit ``inputs`` (≤ 3 preset columns) at ``speed`` so that the ``aero`` trim equals
     ``target`` (default: the paper's no-body row), starting from ``preset`` and kept inside the
-    columns' ranges (module docstring)."""
-    if not 1 <= len(inputs) <= 3:
-        raise ParameterError(f"inputs: {len(inputs)} given; a fit takes 1 to 3 per speed")
+    columns' ranges (module docstring). A model without a CasADi form is fitted by
+    :func:`fit_broyden` (one trim per iterate; ``tol`` is then not used: it stops at the
+    paper's 0.05 Hz and 0.1°)."""
+    if not resolve_aero(aero, model).has_casadi_form:
+        return fit_broyden(model, speed, aero, target, inputs, preset, progress=progress)
     target = paper_targets(speed) if target is None else tuple(map(float, target))
-    col = preset_columns(speed, preset)
-    ranges = preset_ranges(preset)
-    sp = preset_speeds()
-    lo = np.array([np.interp(speed, sp, ranges[n].lo) for n in inputs])
-    hi = np.array([np.interp(speed, sp, ranges[n].hi) for n in inputs])
+    col, lo, hi = _box(speed, inputs, preset)
     x0 = np.clip([col[n] for n in inputs], lo, hi)
     cache: dict[bytes, TrimResult] = {}
     last: list[TrimResult | None] = [None]
@@ -133,8 +178,7 @@ def fit_speed(model: InsectModel, speed: float, aero: str = "qs",
         return cache[key]
 
     def residual(x: np.ndarray) -> np.ndarray:
-        tr = trimmed(x)
-        return np.array([tr.frequency_hz, tr.phi_mean_deg, tr.alpha_mean_deg]) - target
+        return _outputs(trimmed(x)) - target
 
     def jac(x: np.ndarray) -> np.ndarray:
         tr = trimmed(x)
@@ -143,13 +187,106 @@ def fit_speed(model: InsectModel, speed: float, aero: str = "qs",
 
     sol = least_squares(residual, x0, jac=jac, bounds=(lo, hi), method="trf", xtol=tol,
                         ftol=tol, gtol=tol, max_nfev=40, x_scale="jac")
-    tr = trimmed(sol.x)
-    at_bound = [n for n, x, a, b in zip(inputs, sol.x, lo, hi, strict=True)
-                if min(x - a, b - x) <= 1e-9 * max(1.0, abs(x))]
-    return SpeedFit(speed, dict(zip(inputs, map(float, sol.x), strict=True)),
-                    {n: col[n] for n in inputs},
-                    {n: (float(a), float(b)) for n, a, b in zip(inputs, lo, hi, strict=True)},
-                    target, (tr.frequency_hz, tr.phi_mean_deg, tr.alpha_mean_deg), at_bound)
+    return _speed_fit(speed, inputs, sol.x, col, lo, hi, target, trimmed(sol.x))
+
+
+def qs_jacobian(model: InsectModel, speed: float, inputs: tuple[str, ...],
+                overrides: dict[str, float], preset: str = DEFAULT_PRESET) -> np.ndarray:
+    """d(f, φ̄, ᾱ)/d(inputs) of the quasi-steady trim at these inputs (implicit derivatives,
+    :func:`insectdyn.flight.sensitivity.trim_sensitivity`): :func:`fit_broyden`'s J₀."""
+    tr = _trim_at(model, speed, "qs", preset, overrides, None)
+    return trim_sensitivity(model, tr, inputs=inputs, preset=preset,
+                            overrides=overrides).jacobian(inputs)
+
+
+def fit_broyden(model: InsectModel, speed: float, aero: str = "uvlm",
+                target: tuple[float, float, float] | None = None,
+                inputs: tuple[str, ...] = CALIBRATED_INPUTS, preset: str = DEFAULT_PRESET,
+                jacobian: np.ndarray | None = None,
+                tol: tuple[float, float, float] = (0.05, 0.1, 0.1), xtol: float = 1e-3,
+                radius: float = 4.0, max_trims: int = 12,
+                progress: Progress = no_progress) -> SpeedFit:
+    """The fit of :func:`fit_speed` with one trim per iterate: bounded Gauss–Newton steps on a
+    Broyden-updated Jacobian (module docstring), from J₀ = ``jacobian`` (default: the
+    quasi-steady one at the starting inputs, :func:`qs_jacobian`).
+
+    Stops when |T − target| ≤ ``tol`` (f Hz, φ̄°, ᾱ°; default the paper's 0.05 Hz, 0.1°), when
+    the bounded step is shorter than ``xtol`` (degrees; blocked by the ranges, or converged),
+    when the trust box (``radius`` degrees at the start) shrinks below ``xtol``, or after
+    ``max_trims`` trims; returns the best trim seen. Every trim is reported to ``progress``.
+    """
+    target = paper_targets(speed) if target is None else tuple(map(float, target))
+    col, lo, hi = _box(speed, inputs, preset)
+    x = np.clip([col[n] for n in inputs], lo, hi)
+    tol_v = np.asarray(tol, float)
+    if not (tol_v.shape == (3,) and np.all(tol_v > 0)):
+        raise ParameterError(f"tol: {tol!r}; three positive tolerances (Hz, deg, deg)")
+    if not (isinstance(max_trims, int) and 1 <= max_trims <= 200):
+        raise ParameterError(f"max_trims: {max_trims!r} out of allowed range [1, 200]")
+    J = (qs_jacobian(model, speed, inputs, dict(zip(inputs, x, strict=True)), preset)
+         if jacobian is None else np.array(jacobian, float))
+    if J.shape != (3, len(inputs)):
+        raise ParameterError(f"jacobian: shape {J.shape}, expected (3, {len(inputs)})")
+    clock = time.perf_counter()
+
+    def trimmed(x_new: np.ndarray, start: TrimResult | None) -> TrimResult | None:
+        over = dict(zip(inputs, x_new, strict=True))
+        tr = None
+        for warm in ((start, None) if start is not None else (None,)):
+            try:
+                tr = _trim_at(model, speed, aero, preset, over, warm)
+            except ConvergenceError:
+                tr = None
+            if tr is not None and tr.converged:
+                break
+        ok = tr is not None and tr.converged
+        out = (f"f {tr.frequency_hz:.4f}, phi {tr.phi_mean_deg:.4f}, alpha "
+               f"{tr.alpha_mean_deg:.4f}" if ok else "no trim")
+        progress(f"calibrate {speed:g} m/s ({aero}, Broyden) trim {n[0]}: "
+                 f"{dict(zip(inputs, np.round(x_new, 6).tolist(), strict=True))} -> {out} "
+                 f"({time.perf_counter() - clock:.0f} s)")
+        n[0] += 1
+        return tr if ok else None
+
+    n = [1]
+    tr = trimmed(x, None)
+    if tr is None:
+        raise ConvergenceError(f"calibrate: no {aero} trim at {speed:g} m/s with the preset's "
+                               "inputs")
+    r = _outputs(tr) - target
+    why = "max_trims"
+    while n[0] <= max_trims:
+        if np.all(np.abs(r) <= tol_v):
+            why = "within tolerance"
+            break
+        box_lo, box_hi = np.maximum(lo, x - radius) - x, np.minimum(hi, x + radius) - x
+        step = lsq_linear(J, -r, bounds=(box_lo, np.maximum(box_hi, box_lo)),
+                          method="bvls").x
+        if np.max(np.abs(step)) <= xtol:
+            why = "step blocked by the ranges" if np.any(
+                (x + step <= lo + xtol) | (x + step >= hi - xtol)) else "step below xtol"
+            break
+        x_new = np.clip(x + step, lo, hi)
+        x_new = np.where(np.abs(x_new - lo) < 1e-12, lo, np.where(np.abs(x_new - hi) < 1e-12,
+                                                                   hi, x_new))
+        s = x_new - x
+        tr_new = trimmed(x_new, tr)
+        if tr_new is None:
+            radius = 0.5 * np.max(np.abs(s))
+        else:
+            r_new = _outputs(tr_new) - target
+            J = J + np.outer((r_new - r) - J @ s, s) / (s @ s)  # Broyden's rank-one update
+            if np.linalg.norm(r_new) < np.linalg.norm(r):
+                x, tr, r = x_new, tr_new, r_new
+                radius = max(radius, 2.0 * np.max(np.abs(s)))
+            else:
+                radius = 0.5 * np.max(np.abs(s))
+        if radius <= xtol:
+            why = "trust box below xtol"
+            break
+    progress(f"calibrate {speed:g} m/s ({aero}, Broyden): stopped ({why}) after {n[0] - 1} "
+             f"trims; residual {np.round(r, 6).tolist()}")
+    return _speed_fit(speed, inputs, x, col, lo, hi, target, tr)
 
 
 def calibrate(model: InsectModel, aero: str = "qs", speeds: list[float] | None = None,

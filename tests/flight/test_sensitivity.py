@@ -14,7 +14,14 @@ import pytest
 
 from insectdyn import trim_sensitivity
 from insectdyn.cli import main
-from insectdyn.flight.calibrate import _trim_at, default_preset_path, fit_speed, paper_targets
+from insectdyn.flight.calibrate import (
+    _trim_at,
+    default_preset_path,
+    fit_broyden,
+    fit_speed,
+    paper_targets,
+    qs_jacobian,
+)
 from insectdyn.flight.sensitivity import _base_value, _Setting, _values, retrim
 from insectdyn.flight.trim import trim
 from insectdyn.kinematics.presets import kinematics_preset, preset_names
@@ -80,6 +87,22 @@ def test_synthetic_calibration_recovers_perturbation(model):
     for name, value in perturbed.items():
         assert abs(fit.inputs[name] - value) < 1e-6, (name, fit.inputs[name], value)
     assert fit.reproduces and not fit.at_bound
+
+
+def test_broyden_calibration_recovers_perturbation_from_wrong_jacobian(model):
+    """The UVLM's fit (fit_broyden: one trim per iterate, Broyden-updated Jacobian) run on the
+    qs model from a deliberately wrong initial Jacobian (the exact one with its columns scaled
+    by 1.6, 0.5, 1.3) recovers a known perturbation of chi, beta, Phi at 1 m/s to 1e-6."""
+    default = {"body_angle_deg": 30.0, "stroke_plane_deg": 25.0, "sweep_amplitude_deg": 112.0}
+    perturbed = {"body_angle_deg": 32.0, "stroke_plane_deg": 22.0, "sweep_amplitude_deg": 116.0}
+    tr = _trim_at(model, 1.0, "qs", "default", perturbed, None)
+    wrong = qs_jacobian(model, 1.0, tuple(default), default) * np.array([1.6, 0.5, 1.3])
+    fit = fit_broyden(model, 1.0, "qs", target=(tr.frequency_hz, tr.phi_mean_deg,
+                                                tr.alpha_mean_deg), jacobian=wrong,
+                      tol=(1e-9, 1e-9, 1e-9), xtol=1e-12, max_trims=30)
+    for name, value in perturbed.items():
+        assert abs(fit.inputs[name] - value) < 1e-6, (name, fit.inputs[name], value)
+    assert fit.default == default and fit.reproduces and not fit.at_bound
 
 
 def test_calibrated_qs_preset_reproduces_targets_where_inside(model):
