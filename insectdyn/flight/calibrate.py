@@ -149,14 +149,16 @@ def _speed_fit(speed, inputs, x, col, lo, hi, target, tr) -> SpeedFit:
 def fit_speed(model: InsectModel, speed: float, aero: str = "qs",
               target: tuple[float, float, float] | None = None,
               inputs: tuple[str, ...] = CALIBRATED_INPUTS, preset: str = DEFAULT_PRESET,
-              tol: float = 1e-12, progress: Progress = no_progress) -> SpeedFit:
+              tol: float = 1e-12, max_trims: int = 12,
+              progress: Progress = no_progress) -> SpeedFit:
     """Fit ``inputs`` (≤ 3 preset columns) at ``speed`` so that the ``aero`` trim equals
     ``target`` (default: the paper's no-body row), starting from ``preset`` and kept inside the
     columns' ranges (module docstring). A model without a CasADi form is fitted by
-    :func:`fit_broyden` (one trim per iterate; ``tol`` is then not used: it stops at the
-    paper's 0.05 Hz and 0.1°)."""
+    :func:`fit_broyden` (one trim per iterate, at most ``max_trims``; ``tol`` is then not
+    used: it stops at the paper's 0.05 Hz and 0.1°)."""
     if not resolve_aero(aero, model).has_casadi_form:
-        return fit_broyden(model, speed, aero, target, inputs, preset, progress=progress)
+        return fit_broyden(model, speed, aero, target, inputs, preset, max_trims=max_trims,
+                           progress=progress)
     target = paper_targets(speed) if target is None else tuple(map(float, target))
     col, lo, hi = _box(speed, inputs, preset)
     x0 = np.clip([col[n] for n in inputs], lo, hi)
@@ -290,12 +292,14 @@ def fit_broyden(model: InsectModel, speed: float, aero: str = "uvlm",
 
 
 def calibrate(model: InsectModel, aero: str = "qs", speeds: list[float] | None = None,
-              inputs: tuple[str, ...] = CALIBRATED_INPUTS,
+              inputs: tuple[str, ...] = CALIBRATED_INPUTS, max_trims: int = 12,
               progress: Progress = no_progress) -> list[SpeedFit]:
     """:func:`fit_speed` at each of ``speeds`` (default: the paper's five) from the default
-    preset, against the paper's no-body Table 1."""
+    preset, against the paper's no-body Table 1 (``max_trims``: per speed, models without a
+    CasADi form)."""
     speeds = [float(s) for s in (preset_speeds() if speeds is None else speeds)]
-    return [fit_speed(model, s, aero, inputs=inputs, progress=progress) for s in speeds]
+    return [fit_speed(model, s, aero, inputs=inputs, max_trims=max_trims, progress=progress)
+            for s in speeds]
 
 
 def _fmt(values: list[float]) -> str:

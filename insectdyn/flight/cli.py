@@ -110,7 +110,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(line, file=sys.stderr)
 
-    fits = calibrate(model, args.aero, speeds=args.speeds, progress=progress)
+    fits = calibrate(model, args.aero, speeds=args.speeds, max_trims=args.max_trims,
+                     progress=progress)
     path = write_preset(args.aero, fits, args.output, model.params.path)
     lines = [f"calibrated-{args.aero} written to {path} (fitted to the paper's Table 1):"]
     for f in fits:
@@ -164,6 +165,9 @@ def add_parser(sub) -> None:
     p.add_argument("--aero", default="qs", help=f"aerodynamic model: {', '.join(names)}")
     p.add_argument("--speeds", type=float, nargs="+", default=None,
                    help="flight speeds, m/s (default: the paper's 0-4)")
+    p.add_argument("--max-trims", type=int, default=12,
+                   help="trims per speed for a model without a CasADi form (uvlm: one trim "
+                   "per Broyden iterate, 1-5 min each; default 12)")
     p.add_argument("--output", default=None,
                    help="preset file to write the calibrated-<aero> section into (default: "
                    "the package's kinematics_presets.toml)")
