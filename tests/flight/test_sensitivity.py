@@ -123,5 +123,25 @@ def test_calibrated_qs_preset_reproduces_targets_where_inside(model):
                                        ("f_hz", "phi_mean_deg", "alpha_mean_deg")], atol=1e-6)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", [0.0, 1.0, 2.0, 3.0])
+def test_calibrated_uvlm_preset_reproduces_stored_fit(model, speed):
+    """A UVLM trim (from the qs start, not the fit's warm-start chain) with the committed
+    calibrated-uvlm inputs gives the stored trim-minus-paper residual and reproduces_paper
+    flag (1e-4: the UVLM trims stop at 1e-7 on their scaled equations); speeds the fit did
+    not reach (residual nan) are skipped."""
+    section = tomllib.loads(default_preset_path().read_text())["calibrated-uvlm"]
+    i = speed_index(speed)
+    stored = [section["fit_residual"][k][i] for k in ("f_hz", "phi_mean_deg", "alpha_mean_deg")]
+    if np.isnan(stored).any():
+        pytest.skip(f"no UVLM fit at {speed:g} m/s")
+    tr = trim(model, speed, aero="uvlm", kinematics=kinematics_preset(
+        speed, model.geometry.planform.r2, "calibrated-uvlm"))
+    d = np.array([tr.frequency_hz, tr.phi_mean_deg, tr.alpha_mean_deg]) - paper_targets(speed)
+    np.testing.assert_allclose(d, stored, atol=1e-4)
+    assert (abs(d[0]) <= 0.05 and abs(d[1]) <= 0.1 and abs(d[2]) <= 0.1) == \
+        section["reproduces_paper"][i]
+
+
 def speed_index(speed):
     return int(round(speed))
