@@ -223,6 +223,8 @@ def fit_broyden(model: InsectModel, speed: float, aero: str = "uvlm",
     tol_v = np.asarray(tol, float)
     if not (tol_v.shape == (3,) and np.all(tol_v > 0)):
         raise ParameterError(f"tol: {tol!r}; three positive tolerances (Hz, deg, deg)")
+    if not (radius > 0 and xtol > 0):
+        raise ParameterError(f"radius, xtol: {radius!r}, {xtol!r}; both must be > 0 degrees")
     if not (isinstance(max_trims, int) and 1 <= max_trims <= 200):
         raise ParameterError(f"max_trims: {max_trims!r} out of allowed range [1, 200]")
     J = (qs_jacobian(model, speed, inputs, dict(zip(inputs, x, strict=True)), preset)
