@@ -137,6 +137,7 @@ def test_calibrated_uvlm_preset_reproduces_stored_fit(model, speed):
         pytest.skip(f"no UVLM fit at {speed:g} m/s")
     tr = trim(model, speed, aero="uvlm", kinematics=kinematics_preset(
         speed, model.geometry.planform.r2, "calibrated-uvlm"))
+    assert tr.converged, (speed, tr.residual)
     d = np.array([tr.frequency_hz, tr.phi_mean_deg, tr.alpha_mean_deg]) - paper_targets(speed)
     np.testing.assert_allclose(d, stored, atol=1e-4)
     assert (abs(d[0]) <= 0.05 and abs(d[1]) <= 0.1 and abs(d[2]) <= 0.1) == \
