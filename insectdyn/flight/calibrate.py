@@ -18,7 +18,8 @@ For a model without a CasADi form (``"uvlm"``) a Jacobian of re-trims costs thre
 minutes each per iterate, so :func:`fit_broyden` solves the same problem with one trim per
 iterate: the initial Jacobian J₀ is the quasi-steady implicit one at the same inputs (cheap;
 the two wing models agree on χ and Φ within about 15 %, not on β — docs/validation.md), and
-each re-trim updates it by Broyden's rank-one formula (Broyden 1965, "good" update)
+each re-trim updates it by Broyden's rank-one formula (Broyden 1965, Math. Comp. 19:577, the
+"good" update)
 
     J ← J + (ΔT − J Δθ) Δθᵀ / (Δθᵀ Δθ),
 
@@ -26,6 +27,9 @@ so that J Δθ = ΔT holds for the last step. The step is the bounded linear lea
 solution min ‖J Δθ + r‖ over θ + Δθ inside the ranges and inside a box trust region
 (``scipy.optimize.lsq_linear``, BVLS), which keeps the bounds exactly; a step that does not
 lower ‖r‖ is rejected and halves the box. Each re-trim is warm-started from the previous trim.
+Where the fit stops on a bound with a residual left, its end point is the constrained minimum
+of the Broyden model, close to but not exactly the true one (docs/validation.md measures the
+difference on qs).
 
 When the root lies outside the ranges the fit stops on a bound; its residual then says how far
 the trim stays from the paper, and the preset records it (``inside_range = false``). The result
