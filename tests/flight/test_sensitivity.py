@@ -15,7 +15,14 @@ import pytest
 from insectdyn import trim_sensitivity
 from insectdyn.cli import main
 from insectdyn.errors import ParameterError
-from insectdyn.flight.calibrate import _trim_at, default_preset_path, fit_speed, paper_targets
+from insectdyn.flight.calibrate import (
+    _trim_at,
+    default_preset_path,
+    fit_broyden,
+    fit_speed,
+    paper_targets,
+    qs_jacobian,
+)
 from insectdyn.flight.sensitivity import _base_value, _Setting, _values, retrim
 from insectdyn.flight.trim import trim
 from insectdyn.kinematics.presets import kinematics_preset, preset_names
@@ -83,6 +90,22 @@ def test_synthetic_calibration_recovers_perturbation(model):
     assert fit.reproduces and not fit.at_bound
 
 
+def test_broyden_calibration_recovers_perturbation_from_wrong_jacobian(model):
+    """The UVLM's fit (fit_broyden: one trim per iterate, Broyden-updated Jacobian) run on the
+    qs model from a deliberately wrong initial Jacobian (the exact one with its columns scaled
+    by 1.6, 0.5, 1.3) recovers a known perturbation of chi, beta, Phi at 1 m/s to 1e-6."""
+    default = {"body_angle_deg": 30.0, "stroke_plane_deg": 25.0, "sweep_amplitude_deg": 112.0}
+    perturbed = {"body_angle_deg": 32.0, "stroke_plane_deg": 22.0, "sweep_amplitude_deg": 116.0}
+    tr = _trim_at(model, 1.0, "qs", "default", perturbed, None)
+    wrong = qs_jacobian(model, 1.0, tuple(default), default) * np.array([1.6, 0.5, 1.3])
+    fit = fit_broyden(model, 1.0, "qs", target=(tr.frequency_hz, tr.phi_mean_deg,
+                                                tr.alpha_mean_deg), jacobian=wrong,
+                      tol=(1e-9, 1e-9, 1e-9), xtol=1e-12, max_trims=30)
+    for name, value in perturbed.items():
+        assert abs(fit.inputs[name] - value) < 1e-6, (name, fit.inputs[name], value)
+    assert fit.default == default and fit.reproduces and not fit.at_bound
+
+
 def test_calibrated_qs_preset_reproduces_targets_where_inside(model):
     """Where the committed calibrated-qs section says the fit reproduces the paper, a trim
     with it is within 0.05 Hz and 0.1 deg of Table 1; where it says not, it is not."""
@@ -99,6 +122,27 @@ def test_calibrated_qs_preset_reproduces_targets_where_inside(model):
         assert within == ok, (speed, d)
         np.testing.assert_allclose(d, [section["fit_residual"][k][speed_index(speed)] for k in
                                        ("f_hz", "phi_mean_deg", "alpha_mean_deg")], atol=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", [0.0, 1.0, 2.0, 3.0])
+def test_calibrated_uvlm_preset_reproduces_stored_fit(model, speed):
+    """A UVLM trim (from the qs start, not the fit's warm-start chain) with the committed
+    calibrated-uvlm inputs gives the stored trim-minus-paper residual and reproduces_paper
+    flag (1e-4: the UVLM trims stop at 1e-7 on their scaled equations); speeds the fit did
+    not reach (residual nan) are skipped."""
+    section = tomllib.loads(default_preset_path().read_text())["calibrated-uvlm"]
+    i = speed_index(speed)
+    stored = [section["fit_residual"][k][i] for k in ("f_hz", "phi_mean_deg", "alpha_mean_deg")]
+    if np.isnan(stored).any():
+        pytest.skip(f"no UVLM fit at {speed:g} m/s")
+    tr = trim(model, speed, aero="uvlm", kinematics=kinematics_preset(
+        speed, model.geometry.planform.r2, "calibrated-uvlm"))
+    assert tr.converged, (speed, tr.residual)
+    d = np.array([tr.frequency_hz, tr.phi_mean_deg, tr.alpha_mean_deg]) - paper_targets(speed)
+    np.testing.assert_allclose(d, stored, atol=1e-4)
+    assert (abs(d[0]) <= 0.05 and abs(d[1]) <= 0.1 and abs(d[2]) <= 0.1) == \
+        section["reproduces_paper"][i]
 
 
 def speed_index(speed):
