@@ -59,6 +59,7 @@ from insectdyn.dynamics.multibody import full_state
 from insectdyn.errors import ParameterError
 from insectdyn.flight.averaging import reference_scales, tethered_average_6dof
 from insectdyn.flight.casadi_trim import casadi_model
+from insectdyn.flight.differences import DerivativeConvergence, central_differences
 from insectdyn.flight.modes import Mode, ReferenceScales, _kind, _make_mode, _names_for
 from insectdyn.flight.results import Progress, TrimResult, derivative_method, no_progress
 from insectdyn.flight.symbolic6 import (
@@ -75,6 +76,8 @@ LONGITUDINAL = (0, 1, 2, 3)
 LATERAL = (4, 5, 6, 7)
 VELOCITY_NAMES = ("u", "v", "w", "p", "q", "r")
 WRENCH_NAMES = ("X", "Y", "Z", "L", "M", "N")
+DERIVATIVE_NAMES_6 = [f"{w}_{v}" for w in WRENCH_NAMES for v in VELOCITY_NAMES]
+"""Names of the 36 entries of D (row-major: rows X..N, columns u..r)."""
 _SYM_VEL, _ANTI_VEL = (0, 2, 4), (1, 3, 5)  # (u, w, q) and (v, p, r) in VELOCITY_NAMES order
 _SYM_W, _ANTI_W = (0, 2, 4), (1, 3, 5)  # (X, Z, M) and (Y, L, N)
 S_FLIP = np.diag([1.0, -1.0, -1.0])
@@ -157,19 +160,14 @@ def _mean_f(model, tr, kin, aero, x6) -> np.ndarray:
 
 
 def derivatives_fd(model: InsectModel, tr: TrimResult, aero: AeroModel, step: float = 1e-4,
-                   progress: Progress = no_progress) -> np.ndarray:
-    """D (6×6, as :func:`derivatives_ad`) by central differences of the numpy wingbeat mean;
-    relative step ``step`` of U (velocities) and of 2πf (rates), as the 4-dof path."""
+                   progress: Progress = no_progress) -> tuple[np.ndarray, np.ndarray]:
+    """(D(h), D(2h)) (6×6, as :func:`derivatives_ad`) by central differences of the numpy
+    wingbeat mean (:func:`~insectdyn.flight.differences.central_differences`); relative step
+    ``step`` of U (velocities) and of 2πf (rates), as the 4-dof path."""
     scales = reference_scales(model, tr.kinematics)
     h = step * np.array([scales.U] * 3 + [2 * math.pi * tr.frequency_hz] * 3)
-    cols = []
-    for j in range(6):
-        progress(f"stability column {j + 1}/6 (d{VELOCITY_NAMES[j]}, central differences)")
-        e = np.zeros(6)
-        e[j] = h[j]
-        cols.append((_mean_f(model, tr, tr.kinematics, aero, e)
-                     - _mean_f(model, tr, tr.kinematics, aero, -e)) / (2 * h[j]))
-    return np.array(cols).T
+    return central_differences(lambda e: _mean_f(model, tr, tr.kinematics, aero, e), h,
+                               [f"d{n}" for n in VELOCITY_NAMES], progress)
 
 
 def control_derivatives_fd(model: InsectModel, tr: TrimResult, aero: AeroModel,
@@ -308,7 +306,8 @@ class StabilityResult6:
     ``derivatives``: D (6×6, SI, rows X, Y, Z, L, M, N, columns u, v, w, p, q, r, F axes);
     ``derivatives_nd``: D⁺; ``a_plus``: the 8×8 A⁺ in :data:`STATE_NAMES_6` order;
     ``inertia``: the F-axes inertia tensor about the centre of mass; ``control_derivatives``:
-    ∂(X..N)/∂P (6×7, SI per unit of P) when computed (AD gives them with the derivatives).
+    ∂(X..N)/∂P (6×7, SI per unit of P) when computed (AD gives them with the derivatives);
+    ``convergence``: the step convergence of difference derivatives (None for AD).
     """
 
     speed: float
@@ -322,6 +321,13 @@ class StabilityResult6:
     inertia: np.ndarray
     wing_length: float
     control_derivatives: np.ndarray | None = None
+    convergence: DerivativeConvergence | None = None
+
+    @property
+    def derivative_warning(self) -> str | None:
+        """None, or a warning naming the difference derivatives that do not converge in the
+        step (then A⁺ and its eigenvalues are not to be trusted)."""
+        return None if self.convergence is None else self.convergence.warning
 
     @property
     def eigenvalues(self) -> np.ndarray:
@@ -371,7 +377,10 @@ class StabilityResult6:
                 "modes": modes_to_dict(self.modes), "scales": self.scales.to_dict(),
                 "inertia_F": self.inertia.tolist(), "wing_length": self.wing_length,
                 "control_derivatives": None if self.control_derivatives is None
-                else self.control_derivatives.tolist()}
+                else self.control_derivatives.tolist(),
+                "derivative_convergence": None if self.convergence is None
+                else self.convergence.to_dict(),
+                "derivative_warning": self.derivative_warning}
 
 
 def stability6(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel = "qs",
@@ -379,21 +388,26 @@ def stability6(model: InsectModel, trim_result: TrimResult, aero: str | AeroMode
                progress: Progress = no_progress) -> StabilityResult6:
     """Six-degree-of-freedom cycle-averaged stability at a (symmetric) trim; the front door is
     ``insectdyn.stability(..., dof=6)``. ``method``: ``"ad"`` (CasADi, models with a CasADi
-    form, the default for them) or ``"fd"`` (central differences, relative step ``step``)."""
+    form, the default for them) or ``"fd"`` (central differences, relative step ``step``, each
+    column also at 2h: ``convergence`` and ``derivative_warning`` of the result, as for
+    ``dof=4``)."""
     resolved = _check_pair(aero, model)
     method = derivative_method(resolved.has_casadi_form, method, step)
-    G = None
+    G = D2 = None
     if method == "ad":
         progress("stability columns, 6 dof (AD)")
         D, G = derivatives_ad(model, trim_result, resolved)
     else:
-        D = derivatives_fd(model, trim_result, resolved, step, progress)
+        D, D2 = derivatives_fd(model, trim_result, resolved, step, progress)
     scales = reference_scales(model, trim_result.kinematics)
+    R = model.geometry.planform.span
+    conv = None if D2 is None else DerivativeConvergence(
+        step, DERIVATIVE_NAMES_6, nondimensional_derivatives(D, scales, R),
+        nondimensional_derivatives(D2, scales, R))
     inertia = mean_inertia_f(model, trim_result.kinematics)
     A = system_matrix(D, scales.m, inertia, scales.g, trim_result.speed)
     Ds = state_scale(scales)
     A_plus = scales.T * (Ds[:, None] * A / Ds[None, :])
-    R = model.geometry.planform.span
     return StabilityResult6(trim_result.speed, resolved.name, method, D,
                             nondimensional_derivatives(D, scales, R), A_plus,
-                            name_modes(A_plus, scales), scales, inertia, R, G)
+                            name_modes(A_plus, scales), scales, inertia, R, G, conv)

@@ -1,7 +1,8 @@
 """Result types of trim, stability and Floquet analysis, and the checks of their common inputs.
 
 The lowest module of :mod:`insectdyn.flight` (of the flight modules it imports only
-:mod:`~insectdyn.flight.modes` and :mod:`~insectdyn.flight.floquet_math`): the solvers below the
+:mod:`~insectdyn.flight.modes`, :mod:`~insectdyn.flight.floquet_math` and
+:mod:`~insectdyn.flight.differences`): the solvers below the
 front doors :mod:`~insectdyn.flight.trim` and :mod:`~insectdyn.flight.stability` return these.
 """
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from insectdyn.dynamics.state import BodyState
 from insectdyn.errors import ParameterError
+from insectdyn.flight.differences import DerivativeConvergence
 from insectdyn.flight.floquet_math import compare_with_averaged, floquet_from_monodromy
 from insectdyn.flight.modes import LongitudinalDerivatives, ReferenceScales, modes_to_dict
 from insectdyn.kinematics.wing import WingKinematics
@@ -118,7 +120,10 @@ def with_trim(kin: WingKinematics, p: np.ndarray) -> WingKinematics:
 
 @dataclass
 class StabilityResult:
-    """Derivatives (SI and nondimensional), A⁺ and its modes at one trimmed speed."""
+    """Derivatives (SI and nondimensional), A⁺ and its modes at one trimmed speed.
+
+    ``convergence``: for difference derivatives (``method="fd"``), their step convergence
+    (:class:`~insectdyn.flight.differences.DerivativeConvergence`); None for AD."""
 
     speed: float
     aero: str
@@ -128,17 +133,27 @@ class StabilityResult:
     a_plus: np.ndarray
     modes: list
     scales: ReferenceScales
+    convergence: DerivativeConvergence | None = None
 
     @property
     def eigenvalues(self) -> np.ndarray:
         return np.linalg.eigvals(self.a_plus)
+
+    @property
+    def derivative_warning(self) -> str | None:
+        """None, or a warning naming the difference derivatives that do not converge in the
+        step (then A⁺ and its eigenvalues are not to be trusted)."""
+        return None if self.convergence is None else self.convergence.warning
 
     def to_dict(self) -> dict[str, Any]:
         return {"speed": self.speed, "aero": self.aero, "method": self.method,
                 "derivatives_SI": self.derivatives.to_dict(),
                 "derivatives_nd": self.derivatives_nd.to_dict(),
                 "a_plus": self.a_plus.tolist(), "modes": modes_to_dict(self.modes),
-                "scales": self.scales.to_dict()}
+                "scales": self.scales.to_dict(),
+                "derivative_convergence": None if self.convergence is None
+                else self.convergence.to_dict(),
+                "derivative_warning": self.derivative_warning}
 
 
 @dataclass

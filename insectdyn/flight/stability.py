@@ -33,7 +33,13 @@ from insectdyn.flight.averaging import (
     tethered_average,
 )
 from insectdyn.flight.casadi_trim import casadi_model
-from insectdyn.flight.modes import LongitudinalDerivatives, a_plus_matrix, analyse_modes
+from insectdyn.flight.differences import DerivativeConvergence, central_differences
+from insectdyn.flight.modes import (
+    _DERIV_NAMES,
+    LongitudinalDerivatives,
+    a_plus_matrix,
+    analyse_modes,
+)
 from insectdyn.flight.results import (
     FloquetResult,
     Progress,
@@ -62,24 +68,21 @@ def _derivatives_ad(model: InsectModel, tr: TrimResult, aero) -> np.ndarray:
 
 
 def _derivatives_fd(model: InsectModel, tr: TrimResult, aero, step: float,
-                    progress: Progress = no_progress) -> np.ndarray:
+                    progress: Progress = no_progress) -> tuple[np.ndarray, np.ndarray]:
+    """(D(h), D(2h)) (3×3, SI) by central differences of the numpy wingbeat mean
+    (:func:`~insectdyn.flight.differences.central_differences`)."""
     aero_model = resolve_aero(aero, model)
     psi = -tr.kinematics.body_angle
     U = reference_scales(model, tr.kinematics).U
     steps = np.array([step * U, step * U, step * 2 * math.pi * tr.frequency_hz])
-    cols = []
-    for j in range(3):
-        progress(f"stability column {j + 1}/3 ({('du', 'dw', 'dq')[j]}, central differences)")
-        vals = []
-        for sign in (1, -1):
-            dd = np.zeros(3)
-            dd[j] = sign * steps[j]
-            w = tethered_average(model, tr.kinematics, aero_model,
-                                 np.array([tr.speed + dd[0], -dd[1]]), -dd[2], psi,
-                                 tr.n_steps, 1 if not aero_model.stateful else 3)
-            vals.append(np.array(flight_mechanics_wrench(psi, w[:3], w[3:], np)))
-        cols.append((vals[0] - vals[1]) / (2 * steps[j]))
-    return np.array(cols).T
+
+    def mean(dd):
+        w = tethered_average(model, tr.kinematics, aero_model,
+                             np.array([tr.speed + dd[0], -dd[1]]), -dd[2], psi,
+                             tr.n_steps, 1 if not aero_model.stateful else 3)
+        return np.array(flight_mechanics_wrench(psi, w[:3], w[3:], np))
+
+    return central_differences(mean, steps, ("du", "dw", "dq"), progress)
 
 
 def stability(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel = "qs",
@@ -95,7 +98,10 @@ def stability(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel
     ``"fd"``: central differences with relative step ``step`` (of U for δu, δw and of 2πf for δq;
     1e-4 balances truncation, O(h²) ≈ 1e-8, against round-off of the wingbeat mean, ≈ 1e-12/h),
     the default for models without one (a stateful model's wake is developed over 3 wingbeats
-    per evaluation). ``progress`` is called with each derivative column.
+    per evaluation). Each column is also differenced at 2h and the result carries the
+    comparison (``convergence``, a :class:`~insectdyn.flight.differences.DerivativeConvergence`)
+    and ``derivative_warning`` (None, or the derivatives that do not converge in the step).
+    ``progress`` is called with each derivative column.
     """
     if dof not in (4, 6):
         raise ParameterError(f"dof: {dof!r}; allowed: 4, 6")
@@ -109,12 +115,18 @@ def stability(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel
         progress("stability columns (AD)")
         D = _derivatives_ad(model, trim_result, resolved)
     else:
-        D = _derivatives_fd(model, trim_result, resolved, step, progress)
+        D, D2 = _derivatives_fd(model, trim_result, resolved, step, progress)
     derivs = LongitudinalDerivatives.from_matrix(D)
     scales = reference_scales(model, trim_result.kinematics)
+    conv = None
+    if method == "fd":
+        conv = DerivativeConvergence(
+            step, list(_DERIV_NAMES), derivs.nondimensional(scales).as_matrix(),
+            LongitudinalDerivatives.from_matrix(D2).nondimensional(scales).as_matrix())
     A = a_plus_matrix(derivs, scales, trim_result.speed)
     return StabilityResult(trim_result.speed, resolved.name, method, derivs,
-                           derivs.nondimensional(scales), A, analyse_modes(A, scales), scales)
+                           derivs.nondimensional(scales), A, analyse_modes(A, scales), scales,
+                           conv)
 
 
 def _monodromy_ad(model: InsectModel, tr: TrimResult, aero: AeroModel) -> np.ndarray:

@@ -155,7 +155,7 @@ def test_ad_and_fd_agree_lateral_and_control(hawkmoth, trims, aero_name):
     for u in (0.0, 3.0):
         tr = trims[u]
         D_ad, G_ad = derivatives_ad(hawkmoth, tr, aero)
-        D_fd = derivatives_fd(hawkmoth, tr, aero)
+        D_fd = derivatives_fd(hawkmoth, tr, aero)[0]
         G_fd = control_derivatives_fd(hawkmoth, tr, aero)
         assert np.abs(D_ad - D_fd).max() <= 1e-5 * np.abs(D_ad).max()
         lat = [1, 3, 5]

@@ -1,0 +1,99 @@
+"""Central-difference stability derivatives that check their own step convergence.
+
+A model without a CasADi form (the UVLM, a user's numeric model) is differentiated by central
+differences of its wingbeat-mean wrench. Each column is evaluated at two steps, h and 2h:
+
+    D(h) = [W(x + h e_j) − W(x − h e_j)] / 2h,     D(2h) likewise,
+
+and D(h) is returned. For a mean wrench that is smooth at the scale of the step, the two differ
+by the truncation error only, D(2h) − D(h) = 3 c h² + O(h⁴) (c = W'''/6; Richardson's
+extrapolation D(h) + [D(h) − D(2h)]/3 removes it), far below any tolerance at the default
+relative step 1e-4. A larger difference means that the mean is not a smooth function of the
+velocity at that scale — round-off or noise of O(ε/h), a kink, or a wake whose sensitivity to
+the perturbation grows from wingbeat to wingbeat — and the derivative is not to be trusted:
+:class:`DerivativeConvergence` keeps |D(h) − D(2h)| per derivative in the nondimensional units
+of A⁺ (eq. 19) and flags it against ``rtol |D⁺| + atol``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+RTOL = 0.05
+"""Relative tolerance of |D⁺(h) − D⁺(2h)|: 5 % of the derivative (a smooth mean is O(h²) ≈ 1e-8
+apart at the default step, so any disagreement above round-off is a symptom, not truncation)."""
+ATOL = 0.01
+"""Absolute tolerance in nondimensional units (eq. 17 scales; the hawkmoth's qs derivatives are
+O(0.1–1)): keeps a derivative that is zero by symmetry from failing on round-off."""
+
+
+@dataclass
+class DerivativeConvergence:
+    """Step convergence of difference derivatives (module docstring).
+
+    ``names``: the derivatives (e.g. ``"X_u"``) in the row-major order of ``d_h``/``d_2h``;
+    ``d_h``, ``d_2h``: the nondimensional derivatives at the steps h (``step``, relative, as
+    :func:`insectdyn.stability` takes it) and 2h; ``error``: |D⁺(h) − D⁺(2h)|;
+    ``converged``: ``error ≤ rtol |D⁺(h)| + atol`` per derivative.
+    """
+
+    step: float
+    names: list[str]
+    d_h: np.ndarray
+    d_2h: np.ndarray
+    rtol: float = RTOL
+    atol: float = ATOL
+
+    @property
+    def error(self) -> np.ndarray:
+        return np.abs(self.d_h - self.d_2h)
+
+    @property
+    def converged(self) -> np.ndarray:
+        return self.error <= self.rtol * np.abs(self.d_h) + self.atol
+
+    @property
+    def not_converged(self) -> list[str]:
+        """Names of the derivatives that fail the test."""
+        return [n for n, ok in zip(self.names, self.converged.ravel(), strict=True) if not ok]
+
+    @property
+    def warning(self) -> str | None:
+        """A one-line warning naming the derivatives that do not converge, or None."""
+        bad = self.not_converged
+        if not bad:
+            return None
+        err = dict(zip(self.names, self.error.ravel(), strict=True))
+        val = dict(zip(self.names, self.d_h.ravel(), strict=True))
+        worst = max(bad, key=lambda n: err[n])
+        return (f"difference derivatives not converged in the step ({len(bad)} of "
+                f"{len(self.names)}: {', '.join(bad)}); worst {worst}+ = {val[worst]:.3g} "
+                f"with |D+(h) - D+(2h)| = {err[worst]:.3g} at step {self.step:g} "
+                f"(tolerance {self.rtol:g}|D+| + {self.atol:g})")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"step": self.step, "rtol": self.rtol, "atol": self.atol,
+                "d_h": dict(zip(self.names, map(float, self.d_h.ravel()), strict=True)),
+                "d_2h": dict(zip(self.names, map(float, self.d_2h.ravel()), strict=True)),
+                "converged": dict(zip(self.names, map(bool, self.converged.ravel()),
+                                      strict=True)),
+                "not_converged": self.not_converged, "warning": self.warning}
+
+
+def central_differences(mean: Callable[[np.ndarray], np.ndarray], h: np.ndarray,
+                        labels: Sequence[str], progress: Callable[[str], None]
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """(D(h), D(2h)): central differences of ``mean`` (a wrench mean of the perturbation vector,
+    length ``len(h)``) at the steps ``h`` and ``2h`` per column; 4 evaluations per column."""
+    cols_h, cols_2h = [], []
+    for j, label in enumerate(labels):
+        progress(f"stability column {j + 1}/{len(h)} ({label}, central differences, h and 2h)")
+        e = np.zeros(len(h))
+        e[j] = h[j]
+        cols_h.append((mean(e) - mean(-e)) / (2 * h[j]))
+        cols_2h.append((mean(2 * e) - mean(-2 * e)) / (4 * h[j]))
+    return np.array(cols_h).T, np.array(cols_2h).T
