@@ -57,11 +57,23 @@ import pinocchio as pin
 from insectdyn.aero.base import AeroModel, resolve_aero
 from insectdyn.dynamics.multibody import full_state
 from insectdyn.errors import ParameterError
-from insectdyn.flight.averaging import reference_scales, tethered_average_6dof
+from insectdyn.flight.averaging import (
+    DevelopedWake,
+    develop_wake,
+    reference_scales,
+    tethered_average_6dof,
+)
 from insectdyn.flight.casadi_trim import casadi_model
 from insectdyn.flight.differences import DerivativeConvergence, central_differences
 from insectdyn.flight.modes import Mode, ReferenceScales, _kind, _make_mode, _names_for
-from insectdyn.flight.results import Progress, TrimResult, derivative_method, no_progress
+from insectdyn.flight.results import (
+    WAKE_WINGBEATS,
+    Progress,
+    TrimResult,
+    check_fd_wake,
+    derivative_method,
+    no_progress,
+)
 from insectdyn.flight.symbolic6 import (
     CONTROL_NAMES,
     build_wingbeat_map6,
@@ -150,23 +162,32 @@ def derivatives_ad(model: InsectModel, tr: TrimResult, aero: AeroModel
     return np.array(D), np.array(G)
 
 
-def _mean_f(model, tr, kin, aero, x6) -> np.ndarray:
+def _mean_f(model, tr, kin, aero, x6, start: DevelopedWake | None = None) -> np.ndarray:
     C = trim_frame(tr.kinematics.body_angle)
     vel_g = S_FLIP @ np.array([tr.speed + x6[0], x6[1], x6[2]])
+    n_cycles = 1 if (start is not None or not aero.stateful) else WAKE_WINGBEATS
     W = tethered_average_6dof(model, kin, aero, vel_g, C.T @ x6[3:6],
                               trim_quaternion(tr.kinematics.body_angle), tr.n_steps,
-                              3 if aero.stateful else 1)
+                              n_cycles, start)
     return _wrench_f(C, W)
 
 
 def derivatives_fd(model: InsectModel, tr: TrimResult, aero: AeroModel, step: float = 1e-4,
-                   progress: Progress = no_progress) -> tuple[np.ndarray, np.ndarray]:
+                   progress: Progress = no_progress, fd_wake: str = "rest"
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """(D(h), D(2h)) (6×6, as :func:`derivatives_ad`) by central differences of the numpy
     wingbeat mean (:func:`~insectdyn.flight.differences.central_differences`); relative step
-    ``step`` of U (velocities) and of 2πf (rates), as the 4-dof path."""
+    ``step`` of U (velocities) and of 2πf (rates), and ``fd_wake``, as the 4-dof path
+    (:func:`insectdyn.flight.stability.stability`)."""
     scales = reference_scales(model, tr.kinematics)
     h = step * np.array([scales.U] * 3 + [2 * math.pi * tr.frequency_hz] * 3)
-    return central_differences(lambda e: _mean_f(model, tr, tr.kinematics, aero, e), h,
+    start = None
+    if aero.stateful and check_fd_wake(fd_wake) == "developed":
+        progress(f"stability: base wake over {WAKE_WINGBEATS} wingbeats")
+        start = develop_wake(model, tr.kinematics, aero, S_FLIP @ np.array([tr.speed, 0, 0]),
+                             np.zeros(3), trim_quaternion(tr.kinematics.body_angle),
+                             tr.n_steps, WAKE_WINGBEATS - 1)[1]
+    return central_differences(lambda e: _mean_f(model, tr, tr.kinematics, aero, e, start), h,
                                [f"d{n}" for n in VELOCITY_NAMES], progress)
 
 
@@ -385,12 +406,13 @@ class StabilityResult6:
 
 def stability6(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel = "qs",
                method: str | None = None, step: float = 1e-4,
-               progress: Progress = no_progress) -> StabilityResult6:
+               progress: Progress = no_progress, fd_wake: str = "rest") -> StabilityResult6:
     """Six-degree-of-freedom cycle-averaged stability at a (symmetric) trim; the front door is
     ``insectdyn.stability(..., dof=6)``. ``method``: ``"ad"`` (CasADi, models with a CasADi
     form, the default for them) or ``"fd"`` (central differences, relative step ``step``, each
-    column also at 2h: ``convergence`` and ``derivative_warning`` of the result, as for
-    ``dof=4``)."""
+    column also at 2h: ``convergence`` and ``derivative_warning`` of the result, and
+    ``fd_wake``, as for ``dof=4``)."""
+    check_fd_wake(fd_wake)
     resolved = _check_pair(aero, model)
     method = derivative_method(resolved.has_casadi_form, method, step)
     G = D2 = None
@@ -398,7 +420,7 @@ def stability6(model: InsectModel, trim_result: TrimResult, aero: str | AeroMode
         progress("stability columns, 6 dof (AD)")
         D, G = derivatives_ad(model, trim_result, resolved)
     else:
-        D, D2 = derivatives_fd(model, trim_result, resolved, step, progress)
+        D, D2 = derivatives_fd(model, trim_result, resolved, step, progress, fd_wake)
     scales = reference_scales(model, trim_result.kinematics)
     R = model.geometry.planform.span
     conv = None if D2 is None else DerivativeConvergence(

@@ -43,6 +43,18 @@ def derivative_method(has_casadi_form: bool, method: str | None, step: float) ->
     return method
 
 
+FD_WAKES = ("rest", "developed")
+"""Wake start of a stateful model's difference derivatives: every run from rest over
+:data:`WAKE_WINGBEATS` wingbeats, or the last of them only, from the base run's developed wake."""
+WAKE_WINGBEATS = 3
+
+
+def check_fd_wake(fd_wake: str) -> str:
+    if fd_wake not in FD_WAKES:
+        raise ParameterError(f"fd_wake: {fd_wake!r}; allowed: {', '.join(FD_WAKES)}")
+    return fd_wake
+
+
 METHODS = ("averaged", "periodic")  # trim methods
 
 

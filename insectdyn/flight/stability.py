@@ -28,6 +28,7 @@ from insectdyn.aero.base import AeroModel, resolve_aero
 from insectdyn.dynamics.state import PlanarState
 from insectdyn.errors import ParameterError
 from insectdyn.flight.averaging import (
+    develop_wake,
     flight_mechanics_wrench,
     reference_scales,
     tethered_average,
@@ -41,10 +42,12 @@ from insectdyn.flight.modes import (
     analyse_modes,
 )
 from insectdyn.flight.results import (
+    WAKE_WINGBEATS,
     FloquetResult,
     Progress,
     StabilityResult,
     TrimResult,
+    check_fd_wake,
     derivative_method,
     floquet_result,
     no_progress,
@@ -68,18 +71,27 @@ def _derivatives_ad(model: InsectModel, tr: TrimResult, aero) -> np.ndarray:
 
 
 def _derivatives_fd(model: InsectModel, tr: TrimResult, aero, step: float,
-                    progress: Progress = no_progress) -> tuple[np.ndarray, np.ndarray]:
+                    progress: Progress = no_progress, fd_wake: str = "rest"
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """(D(h), D(2h)) (3×3, SI) by central differences of the numpy wingbeat mean
-    (:func:`~insectdyn.flight.differences.central_differences`)."""
+    (:func:`~insectdyn.flight.differences.central_differences`); a stateful model's runs start
+    from rest or from the base run's developed wake (``fd_wake``, :func:`stability`)."""
     aero_model = resolve_aero(aero, model)
     psi = -tr.kinematics.body_angle
     U = reference_scales(model, tr.kinematics).U
     steps = np.array([step * U, step * U, step * 2 * math.pi * tr.frequency_hz])
+    n_cycles, start = (WAKE_WINGBEATS if aero_model.stateful else 1), None
+    if aero_model.stateful and fd_wake == "developed":
+        x = PlanarState.from_ground_velocity(tr.speed, 0.0, 0.0, psi).body_state()
+        progress(f"stability: base wake over {WAKE_WINGBEATS} wingbeats")
+        start = develop_wake(model, tr.kinematics, aero_model, np.array([tr.speed, 0.0, 0.0]),
+                             np.zeros(3), x.q_base[3:], tr.n_steps, WAKE_WINGBEATS - 1)[1]
+        n_cycles = 1
 
     def mean(dd):
         w = tethered_average(model, tr.kinematics, aero_model,
                              np.array([tr.speed + dd[0], -dd[1]]), -dd[2], psi,
-                             tr.n_steps, 1 if not aero_model.stateful else 3)
+                             tr.n_steps, n_cycles, start)
         return np.array(flight_mechanics_wrench(psi, w[:3], w[3:], np))
 
     return central_differences(mean, steps, ("du", "dw", "dq"), progress)
@@ -87,7 +99,8 @@ def _derivatives_fd(model: InsectModel, tr: TrimResult, aero, step: float,
 
 def stability(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel = "qs",
               method: str | None = None, step: float = 1e-4,
-              progress: Progress = no_progress, dof: int = 4) -> StabilityResult:
+              progress: Progress = no_progress, dof: int = 4, fd_wake: str = "rest"
+              ) -> StabilityResult:
     """Cycle-averaged stability at a trim (the paper's §2.3.3, eqs. 15–19).
 
     ``dof=4`` (default): the paper's longitudinal analysis; ``dof=6``: the 8×8 system with the
@@ -101,21 +114,30 @@ def stability(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel
     per evaluation). Each column is also differenced at 2h and the result carries the
     comparison (``convergence``, a :class:`~insectdyn.flight.differences.DerivativeConvergence`)
     and ``derivative_warning`` (None, or the derivatives that do not converge in the step).
-    ``progress`` is called with each derivative column.
+    ``fd_wake`` (stateful models, ``"fd"``): ``"rest"`` (default) starts every run's wake from
+    rest and differences the mean of its third wingbeat; ``"developed"`` runs the base wake
+    once over three wingbeats and repeats only the third one per perturbation from the base's
+    wake after two (a frozen-wake derivative: the perturbation acts during the measured
+    wingbeat only, the older wake is the base's). The UVLM's free wake is chaotic at hover
+    (docs/validation.md): from rest the sensitivity of the third wingbeat's mean grows ~20×
+    per wingbeat and the derivatives do not converge in the step; the frozen-wake ones do, but
+    leave out the wake's adaptation to the perturbation. ``progress`` is called with each
+    derivative column.
     """
     if dof not in (4, 6):
         raise ParameterError(f"dof: {dof!r}; allowed: 4, 6")
     if dof == 6:
         from insectdyn.flight.lateral import stability6
 
-        return stability6(model, trim_result, aero, method, step, progress)
+        return stability6(model, trim_result, aero, method, step, progress, fd_wake)
+    check_fd_wake(fd_wake)
     resolved = resolve_aero(aero, model)
     method = derivative_method(resolved.has_casadi_form, method, step)
     if method == "ad":
         progress("stability columns (AD)")
         D = _derivatives_ad(model, trim_result, resolved)
     else:
-        D, D2 = _derivatives_fd(model, trim_result, resolved, step, progress)
+        D, D2 = _derivatives_fd(model, trim_result, resolved, step, progress, fd_wake)
     derivs = LongitudinalDerivatives.from_matrix(D)
     scales = reference_scales(model, trim_result.kinematics)
     conv = None

@@ -130,3 +130,33 @@ def test_six_dof_linear_model_is_exact_and_converged(hawkmoth, hover_point):
     assert "X_u" in noisy.convergence.not_converged
     assert "Y_v" not in noisy.convergence.not_converged
     assert noisy.to_dict()["derivative_warning"] == noisy.derivative_warning
+
+
+def test_developed_wake_restart_continues_the_base_run(hawkmoth, hover_point):
+    """A run restarted from the base run's wake after two wingbeats, unperturbed, repeats the
+    base's third wingbeat: its mean equals the three-wingbeat run from rest (the default
+    path's base) to round-off (measured: bitwise), so the developed-wake derivatives difference
+    the same base (UVLM 2 × 4, 16 steps)."""
+    from insectdyn.aero.uvlm_model import UVLMAero
+    from insectdyn.flight.averaging import develop_wake, tethered_average_6dof
+    from insectdyn.flight.lateral import trim_quaternion
+
+    kin = hover_point.kinematics
+    aero = UVLMAero(nc=2, ns=4).bind(hawkmoth)
+    quat = trim_quaternion(kin.body_angle)
+    vel, rate = np.array([0.3, 0.0, 0.0]), np.zeros(3)
+    base, wake = develop_wake(hawkmoth, kin, aero, vel, rate, quat, 16, 2)
+    rest = tethered_average_6dof(hawkmoth, kin, aero, vel, rate, quat, 16, 3)
+    again = tethered_average_6dof(hawkmoth, kin, aero, vel, rate, quat, 16, 1, start=wake)
+    scale = np.abs(rest).max()
+    assert np.abs(base - rest).max() <= 1e-12 * scale
+    assert np.abs(again - rest).max() <= 1e-12 * scale
+    assert wake.k0 == 32 and np.allclose(wake.position, vel * 2 * kin.period, rtol=1e-12)
+
+
+def test_fd_wake_is_checked_and_does_not_change_a_stateless_model(hawkmoth, hover_point):
+    with pytest.raises(insectdyn.ParameterError, match="fd_wake"):
+        insectdyn.stability(hawkmoth, hover_point, aero="linbody", fd_wake="frozen")
+    a = insectdyn.stability(hawkmoth, hover_point, aero="linbody")
+    b = insectdyn.stability(hawkmoth, hover_point, aero="linbody", fd_wake="developed")
+    assert np.array_equal(a.derivatives.as_matrix(), b.derivatives.as_matrix())
