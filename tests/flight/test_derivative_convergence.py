@@ -86,7 +86,7 @@ def test_linear_model_derivatives_are_exact_and_flagged_converged(hawkmoth, hove
     assert st.method == "fd" and isinstance(st.convergence, DerivativeConvergence)
     D = st.derivatives.as_matrix()
     ref = np.diag([-C_LIN, -C_LIN, -K_ROT])
-    # exact but for round-off: measured 1e-11 relative to the largest entry of its row
+    # exact but for round-off: measured 3e-16 relative to the largest entry of its row
     assert np.all(np.abs(D - ref) <= 1e-8 * np.abs(ref).max(axis=1, keepdims=True))
     conv = st.convergence
     assert conv.converged.all() and conv.not_converged == []
