@@ -89,9 +89,9 @@ def test_no_import_cycle_in_insectdyn():
 
 
 # flight/ by role, lowest first (docs/architecture.md): each imports only modules before it
-FLIGHT_LAYERS = ("modes", "floquet_math", "differences", "results", "simulate", "averaging", "solvers",
-                 "symbolic", "symbolic6", "casadi_trim", "trim_numeric", "lateral", "control",
-                 "floquet6", "trim", "sensitivity", "calibrate", "stability", "cli")
+FLIGHT_LAYERS = ("modes", "floquet_math", "differences", "results", "simulate", "averaging",
+                 "solvers", "symbolic", "symbolic6", "casadi_trim", "trim_numeric", "lateral",
+                 "control", "floquet6", "trim", "sensitivity", "calibrate", "stability", "cli")
 
 
 def test_flight_modules_import_downward_only():

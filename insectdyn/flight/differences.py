@@ -91,7 +91,7 @@ def central_differences(mean: Callable[[np.ndarray], np.ndarray], h: np.ndarray,
     length ``len(h)``) at the steps ``h`` and ``2h`` per column; 4 evaluations per column."""
     cols_h, cols_2h = [], []
     for j, label in enumerate(labels):
-        progress(f"stability column {j + 1}/{len(h)} ({label}, central differences, h and 2h)")
+        progress(f"stability column {j + 1}/{len(h)} ({label}, central differences)")
         e = np.zeros(len(h))
         e[j] = h[j]
         cols_h.append((mean(e) - mean(-e)) / (2 * h[j]))
