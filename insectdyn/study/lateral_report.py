@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from insectdyn.flight.lateral import LATERAL, STATE_NAMES_6
-from insectdyn.study.marks import AVERAGED, MISSING, NO_SHIFT, pair_title
+from insectdyn.study.marks import MISSING, NO_SHIFT, eigen_status, pair_title
 from insectdyn.study.marks import as_complex as _complex
 from insectdyn.study.marks import format_complex as _cfmt
 from insectdyn.study.marks import member_status as _status
@@ -56,7 +56,7 @@ def lateral_status(member: dict[str, Any], speed: float) -> dict[str, Any]:
             "insectdyn reproduce --dof 6)")
     elif "lateral_error" in r:  # the stability stands, the Floquet solve failed
         st["note"] = "; ".join(filter(None, [st["note"], r["lateral_error"]]))
-    return st
+    return eigen_status(st, r, "stability6")
 
 
 def lateral_rows(member: dict[str, Any], speeds: Sequence[float]) -> list[dict[str, Any]]:
@@ -97,7 +97,7 @@ def lateral_body_effect(rows0: list[dict[str, Any]], rows1: list[dict[str, Any]]
                 "effect": None if d is None else (
                     "unchanged" if abs(d) < NO_SHIFT * abs(a)
                     else "more stable" if d.real < 0 else "less stable"),
-                "mark": AVERAGED if AVERAGED in (r0["mark"], r1["mark"]) else ""})
+                "mark": "".join(sorted({c for c in r0["mark"] + r1["mark"] if c != MISSING}))})
     return out
 
 

@@ -3,7 +3,10 @@
 
 Every number honest: a value from a trim that fell back to the averaged trim carries
 :data:`AVERAGED` (its note gives the periodic residual), a missing one is :data:`MISSING` (its
-note says why); nothing from an unconverged solve is shown unmarked.
+note says why), an eigenvalue or eigenvector from cycle-averaged derivatives that did not
+converge in the difference step carries :data:`UNCONVERGED`
+(:attr:`insectdyn.flight.results.StabilityResult.derivative_warning`); nothing from an
+unconverged solve is shown unmarked.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from typing import Any
 
 AVERAGED = "†"
 MISSING = "—"
+UNCONVERGED = "‡"
 
 NO_SHIFT = 1e-3
 """|Δλ| / |λ| below which the body does not move a mode measurably: no verdict on "more" or
@@ -41,6 +45,18 @@ def task_status(result: dict[str, Any] | None, why_missing: str = "") -> dict[st
     return {"mark": "", "trim": t["method"], "note": note}
 
 
+def eigen_status(status: dict[str, Any], result: dict[str, Any] | None,
+                 key: str = "stability") -> dict[str, Any]:
+    """``status`` (:func:`task_status`) for the numbers of ``result[key]`` (the 4- or 6-dof
+    cycle-averaged analysis): :data:`UNCONVERGED` added to the mark, and the derivatives named
+    in the note, where the difference derivatives did not converge in their step."""
+    warning = ((result or {}).get(key) or {}).get("derivative_warning")
+    if not warning:
+        return status
+    return {**status, "mark": status["mark"] + UNCONVERGED,
+            "note": "; ".join(filter(None, [status["note"], warning]))}
+
+
 def member_status(member: dict[str, Any], speed: float) -> dict[str, Any]:
     """:func:`task_status` of one model of a pair at ``speed`` (a model not run: why)."""
     why = "" if member["state"] == "run" else f"{member['aero']} {member['state']}"
@@ -62,5 +78,5 @@ def format_complex(z: Any, nd: int = 4) -> str:
     return f"{z.real:.{nd}f}" if abs(z.imag) < 1e-12 else f"{z.real:.{nd}f} ± {abs(z.imag):.{nd}f}i"
 
 
-__all__ = ["AVERAGED", "MISSING", "NO_SHIFT", "as_complex", "format_complex", "member_status",
-           "pair_title", "task_status"]
+__all__ = ["AVERAGED", "MISSING", "NO_SHIFT", "UNCONVERGED", "as_complex", "eigen_status",
+           "format_complex", "member_status", "pair_title", "task_status"]

@@ -20,7 +20,9 @@ their task files as read back) and writes into the study folder:
 
 Every number honest: a value from a trim that fell back to the averaged trim carries ``†`` (its
 note gives the periodic residual), a missing one is ``—`` (its note says why: no trim, solver
-error, model not registered or not run); nothing from an unconverged solve is shown unmarked.
+error, model not registered or not run), an eigenvalue or eigenvector from difference
+derivatives that did not converge in their step ``‡``; nothing from an unconverged solve is
+shown unmarked.
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ from insectdyn.study.marks import (  # the marks and formats every section share
     AVERAGED,
     MISSING,
     NO_SHIFT,
+    UNCONVERGED,
+    eigen_status,
     task_status,
 )
 from insectdyn.study.marks import as_complex as _complex
@@ -136,6 +140,12 @@ def table1_rows(without: dict[str, Any], with_: dict[str, Any],
     return rows
 
 
+def _eigen_status(member: dict[str, Any], speed: float) -> dict[str, Any]:
+    """:func:`_status` for the stability numbers (eigenvalues, eigenvectors) of a task: also
+    marked where the difference derivatives did not converge in their step."""
+    return eigen_status(_status(member, speed), member["results"][speed])
+
+
 def _mode_list(result: dict[str, Any] | None) -> list[dict[str, Any]]:
     if result is None or "stability" not in result:
         return []
@@ -178,7 +188,7 @@ def floquet_rows(member: dict[str, Any], speeds: Sequence[float]) -> list[dict[s
     rows = []
     for s in speeds:
         r = member["results"][s]
-        st = _status(member, s)
+        st = _eigen_status(member, s)
         fl = (r or {}).get("floquet")
         if fl is None:
             note = st["note"] or "no Floquet analysis"
@@ -256,8 +266,8 @@ def table2_markdown(pair) -> tuple[list[str], dict[str, Any]]:
     data: dict[str, Any] = {}
     head = ["| mode | λ⁺ | δu⁺ | δw⁺ | δq⁺ | δΘ |", "|---|---|---|---|---|---|"]
     for member, tag in zip(pair, ("without body", "with body"), strict=True):
-        st = _status(member, 4.0) if 4.0 in member["results"] else task_status(None, "4 m/s "
-                                                                                "not run")
+        st = (_eigen_status(member, 4.0) if 4.0 in member["results"]
+              else task_status(None, "4 m/s not run"))
         modes = _mode_list(member["results"].get(4.0))
         data[tag] = {"mark": st["mark"], "note": st["note"],
                      "modes": [{"name": m["name"], "eigenvalue": m["eigenvalue"],
@@ -382,13 +392,23 @@ def pair_findings(pair, rows: list[dict[str, Any]], shifts: list[dict[str, Any]]
     return out
 
 
+def derivative_notes(members: Mapping[str, dict[str, Any]]) -> list[str]:
+    """One line per task whose cycle-averaged difference derivatives did not converge in their
+    step (their eigenvalues and eigenvectors carry ‡ in every table and figure)."""
+    lines = [f"- {UNCONVERGED} `{aero}` at {s:g} m/s: {r['stability']['derivative_warning']}."
+             for aero, m in members.items() if m["state"] == "run"
+             for s, r in m["results"].items()
+             if r and (r.get("stability") or {}).get("derivative_warning")]
+    return lines + [""] if lines else []
+
+
 def modal_structure(member: dict[str, Any], speeds: Sequence[float]) -> str:
     """The modes at each speed, e.g. '0 m/s: fast subsidence, slow subsidence, oscillatory
     (unstable)'."""
     parts = []
     for s in speeds:
         modes = _mode_list(member["results"][s])
-        mark = _status(member, s)["mark"]
+        mark = _eigen_status(member, s)["mark"]
         names = ", ".join(f"{m['name']}{'' if m['stable'] else ' (unstable)'}" for m in modes)
         parts.append(f"{s:g} m/s{mark}: {names or MISSING}")
     return "; ".join(parts)
@@ -487,7 +507,7 @@ def write_paper_report(model: InsectModel, out: Path,
         panels = []
         for s in speeds:
             run = [p for p in pair if p["state"] == "run"]  # a missing member: in the title
-            marks = {m for m in (_status(p, s)["mark"] for p in run) if m}
+            marks = {m for m in (_eigen_status(p, s)["mark"] for p in run) if m}
             panels.append({"u_e": s, "shifts": [x for x in sh if x["u_e"] == s],
                            "note": f" {' '.join(sorted(marks))}" if marks else "",
                            "empty": f"{MISSING} no trim\n(the notes of Table 1 say why)"})
@@ -495,7 +515,8 @@ def write_paper_report(model: InsectModel, out: Path,
         absent = "" if pair[1]["state"] == "run" else f" — {pair[1]['aero']} {pair[1]['state']}"
         eigenvalue_shift_panels(panels, out / name, title=(
             f"Fig. 3, {pair[0]['label']} wings: A⁺ eigenvalues without (blue) and with (red) "
-            f"body{absent}; {AVERAGED}: averaged trim"))
+            f"body{absent}; {AVERAGED}: averaged trim, {UNCONVERGED}: derivatives not "
+            "converged in the difference step"))
         figures[f"fig3 {key}"] = name
         md, data = table2_markdown(pair)
         t2_md += md
@@ -558,8 +579,9 @@ def _report_markdown(summary: dict[str, Any], members, pairs, t1_md, t2_md, fl_m
         lines += ["Not in this report: " + "; ".join(missing) + " (its columns show "
                   f"{MISSING}).", ""]
     lines += ["Every number honest: a value from an averaged trim (the periodic-orbit trim "
-              f"did not converge) carries {AVERAGED}, a missing one is {MISSING}; the notes "
-              "under each table give the residual or the reason.", "",
+              f"did not converge) carries {AVERAGED}, a missing one is {MISSING}, an eigenvalue "
+              f"from difference derivatives that did not converge in their step {UNCONVERGED}; "
+              "the notes under each table give the residual or the reason.", "",
               "## What matches the paper and what does not", ""]
     for key, sentences in summary["findings"].items():
         lines += [f"### {key}", "", *sentences, ""]
@@ -585,7 +607,7 @@ def _report_markdown(summary: dict[str, Any], members, pairs, t1_md, t2_md, fl_m
     lines += ["", "Mode labels: FS fast subsidence, SS slow subsidence, Osc oscillatory; ✓/✗: "
               "the body moves the mode the way the paper reports (FS more stable, Osc less "
               f"stable, SS nearly unchanged: |Δλ| < {NEARLY_UNCHANGED:.0%} of |λ|) or not.", "",
-              "## Table 2", "", *t2_md[2:], "## Fig. 2", ""]
+              *derivative_notes(members), "## Table 2", "", *t2_md[2:], "## Fig. 2", ""]
     if "fig2" in summary["figures"]:
         lines.append(f"![Fig. 2]({summary['figures']['fig2']})")
         for tag, note in summary["fig2_notes"].items():

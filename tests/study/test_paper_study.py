@@ -476,3 +476,45 @@ def test_task_status_marks():
     assert task_status(none)["mark"] == MISSING and task_status(none)["note"] == "diverged"
     assert task_status(None, "uvlm+body not registered")["note"] == "uvlm+body not registered"
     assert StudyTask("qs", 0.0).key == "qs_0.00"
+
+
+def test_unconverged_derivatives_are_marked(tmp_path, monkeypatch, hawkmoth):
+    """Cycle-averaged derivatives that did not converge in their difference step (a
+    ``derivative_warning`` of the stability result, the UVLM in hover) mark every eigenvalue
+    and eigenvector of that task ‡ (modal structure, Floquet table, Fig. 3, Table 2), with the
+    warning as the note; the trim's numbers stay unmarked."""
+    from insectdyn.study import reproduce, tasks
+
+    real_stability = tasks.stability
+    warning = "derivatives not converged in the difference step: X_u (test)"
+
+    class Warned:
+        def __init__(self, st):
+            self._st = st
+
+        def __getattr__(self, name):
+            return getattr(self._st, name)
+
+        def to_dict(self):
+            return {**self._st.to_dict(), "derivative_warning": warning}
+
+    def stability(model, tr, **kw):
+        st = real_stability(model, tr, **kw)
+        return Warned(st) if tr.speed == 4.0 and kw.get("dof", 4) == 4 else st
+
+    monkeypatch.setattr(tasks, "stability", stability)
+    summary = reproduce.run_paper_study(hawkmoth, tmp_path, ["qs", "qs+body"],
+                                        speeds=[1.0, 4.0], quick=True, progress=False,
+                                        inputs=False, dof=4)
+    out = tmp_path / "quick"
+    report = (out / "report.md").read_text()
+    assert f"- ‡ `qs` at 4 m/s: {warning}." in report
+    assert f"- ‡ `qs+body` at 4 m/s: {warning}." in report
+    assert "4 m/s‡:" in report and "1 m/s‡" not in report  # the modal structure
+    rows = summary["floquet"]["qs"]
+    assert {r["mark"] for r in rows if r["u_e"] == 4.0} == {"‡"}
+    assert {r["mark"] for r in rows if r["u_e"] == 1.0} == {""}
+    t2 = (out / "table2_pairs.md").read_text()
+    assert "fast subsidence‡" in t2 and warning in t2
+    t1 = (out / "table1_pairs.md").read_text()
+    assert "‡" not in t1  # the trims are converged
