@@ -174,6 +174,24 @@ def velocity_matrices(points, cor, nc, n, cen, area, diam):
     return VS, VD
 
 
+@njit(cache=True, inline="always")
+def _panel_induced(p, j, sigma, mu, cor, nc, n, cen, area, far2, vs, vd):
+    """Velocity at ``p`` of panel ``j`` with strengths ``sigma[j]``, ``mu[j]``: point source
+    and doublet beyond ``sqrt(far2[j])``, the exact panel nearer (``vs``, ``vd`` scratch)."""
+    dx, dy, dz = p[0] - cen[j, 0], p[1] - cen[j, 1], p[2] - cen[j, 2]
+    d2 = dx * dx + dy * dy + dz * dz
+    if d2 > far2[j]:
+        inv = 1.0 / np.sqrt(d2)
+        f = area[j] * inv * inv * inv / _FOUR_PI
+        nd = 3.0 * (n[j, 0] * dx + n[j, 1] * dy + n[j, 2] * dz) * inv * inv
+        fs, fm = sigma[j] * f, -mu[j] * f
+        return (fs * dx + fm * (n[j, 0] - nd * dx), fs * dy + fm * (n[j, 1] - nd * dy),
+                fs * dz + fm * (n[j, 2] - nd * dz))
+    panel_velocity_exact(p, cor[j], nc[j], n[j], vs, vd)
+    return (sigma[j] * vs[0] + mu[j] * vd[0], sigma[j] * vs[1] + mu[j] * vd[1],
+            sigma[j] * vs[2] + mu[j] * vd[2])
+
+
 @njit(cache=True, parallel=True)
 def induced_velocity(points, sigma, mu, cor, nc, n, cen, area, diam):
     """Velocity ``(m, 3)`` induced at ``points`` by panels of strengths ``sigma``, ``mu``.
@@ -186,26 +204,14 @@ def induced_velocity(points, sigma, mu, cor, nc, n, cen, area, diam):
     far2 = (FAR_FIELD * diam) ** 2
     for i in prange(m):
         p = points[i]
-        px, py, pz = p[0], p[1], p[2]
         vs = np.empty(3)
         vd = np.empty(3)
         ux = uy = uz = 0.0
         for j in range(npan):
-            dx, dy, dz = px - cen[j, 0], py - cen[j, 1], pz - cen[j, 2]
-            d2 = dx * dx + dy * dy + dz * dz
-            if d2 > far2[j]:
-                inv = 1.0 / np.sqrt(d2)
-                f = area[j] * inv * inv * inv / _FOUR_PI
-                nd = 3.0 * (n[j, 0] * dx + n[j, 1] * dy + n[j, 2] * dz) * inv * inv
-                fs, fm = sigma[j] * f, -mu[j] * f
-                ux += fs * dx + fm * (n[j, 0] - nd * dx)
-                uy += fs * dy + fm * (n[j, 1] - nd * dy)
-                uz += fs * dz + fm * (n[j, 2] - nd * dz)
-            else:
-                panel_velocity_exact(p, cor[j], nc[j], n[j], vs, vd)
-                ux += sigma[j] * vs[0] + mu[j] * vd[0]
-                uy += sigma[j] * vs[1] + mu[j] * vd[1]
-                uz += sigma[j] * vs[2] + mu[j] * vd[2]
+            wx, wy, wz = _panel_induced(p, j, sigma, mu, cor, nc, n, cen, area, far2, vs, vd)
+            ux += wx
+            uy += wy
+            uz += wz
         out[i, 0], out[i, 1], out[i, 2] = ux, uy, uz
     return out
 
@@ -305,21 +311,10 @@ def induced_velocity_clustered(points, sigma, mu, cor, nc, n, cen, area, diam, o
                 uz -= (mm[k, 2] + b * dz + 3.0 * s2 * inv2) * inv3
                 continue
             for t in range(starts[k], starts[k + 1]):
-                j = order[t]
-                dx, dy, dz = px - cen[j, 0], py - cen[j, 1], pz - cen[j, 2]
-                d2 = dx * dx + dy * dy + dz * dz
-                if d2 > far2[j]:
-                    inv = 1.0 / np.sqrt(d2)
-                    f = area[j] * inv * inv * inv / _FOUR_PI
-                    nd = 3.0 * (n[j, 0] * dx + n[j, 1] * dy + n[j, 2] * dz) * inv * inv
-                    fs, fm = sigma[j] * f, -mu[j] * f
-                    ux += fs * dx + fm * (n[j, 0] - nd * dx)
-                    uy += fs * dy + fm * (n[j, 1] - nd * dy)
-                    uz += fs * dz + fm * (n[j, 2] - nd * dz)
-                else:
-                    panel_velocity_exact(points[i], cor[j], nc[j], n[j], vs, vd)
-                    ux += sigma[j] * vs[0] + mu[j] * vd[0]
-                    uy += sigma[j] * vs[1] + mu[j] * vd[1]
-                    uz += sigma[j] * vs[2] + mu[j] * vd[2]
+                wx, wy, wz = _panel_induced(points[i], order[t], sigma, mu, cor, nc, n, cen,
+                                            area, far2, vs, vd)
+                ux += wx
+                uy += wy
+                uz += wz
         out[i, 0], out[i, 1], out[i, 2] = ux, uy, uz
     return out
