@@ -100,7 +100,8 @@ from insectdyn.aero.uvlm_model import UVLMAero
 from insectdyn.errors import ParameterError, StepRejected
 from insectdyn.validation import require_int_range, require_range
 
-__all__ = ["BODY_THETA", "BodyCoupling", "CoupledUVLMBody", "HarmonicFarField", "WAKE_BLOCK",
+__all__ = ["BODY_THETA", "BodyCoupling", "CoupledUVLMBody", "FADE_SAMPLES", "HarmonicFarField",
+           "RingFade", "WAKE_BLOCK",
            "WAKE_FAR_DEGREE", "WAKE_FAR_RATIO", "WAKE_POTENTIALS", "ring_potential_matrix",
            "sheet_potential", "wake_potential_doublet", "wake_potential_line"]
 
@@ -506,21 +507,158 @@ def _solid_harmonics(x: np.ndarray, degree: int) -> np.ndarray:
     return np.array(cols).T
 
 
+#: Sample points per edge of each triangle of a wake ring in the ring-body proximity test
+#: (:func:`_ring_fade`): (n + 1)(n + 2)/2 a triangle.
+FADE_SAMPLES = 12
+
+
+@njit(cache=True, parallel=True)
+def _softmin_plane_distance(points, cen, nrm, ell2):
+    """Signed distance from the body surface, approximate and continuous: the plane distances
+    (x - c_k)·n_k of the panels averaged with weights exp(-(|x - c_k|² - d²_min)/ℓ²), which
+    favour the nearest panels and vary continuously with x (a nearest-panel choice would
+    jump).  Negative inside; exact on a panel's plane near its centroid."""
+    out = np.empty(points.shape[0])
+    for m in prange(points.shape[0]):
+        px, py, pz = points[m, 0], points[m, 1], points[m, 2]
+        dmin = np.inf
+        for k in range(cen.shape[0]):
+            d2 = (px - cen[k, 0]) ** 2 + (py - cen[k, 1]) ** 2 + (pz - cen[k, 2]) ** 2
+            dmin = min(dmin, d2)
+        num = den = 0.0
+        for k in range(cen.shape[0]):
+            dx, dy, dz = px - cen[k, 0], py - cen[k, 1], pz - cen[k, 2]
+            w = math.exp(-(dx * dx + dy * dy + dz * dz - dmin) / ell2)
+            num += w * (dx * nrm[k, 0] + dy * nrm[k, 1] + dz * nrm[k, 2])
+            den += w
+        out[m] = num / den
+    return out
+
+
+@njit(cache=True, inline="always")
+def _trilinear(x, y, z, lo, h, vals):
+    """Trilinear interpolation of the grid ``vals`` (origin ``lo``, spacing ``h``); +inf
+    outside the grid (the grid reaches beyond the fade band)."""
+    n0, n1, n2 = vals.shape
+    fx, fy, fz = (x - lo[0]) / h, (y - lo[1]) / h, (z - lo[2]) / h
+    if not (0.0 <= fx < n0 - 1 and 0.0 <= fy < n1 - 1 and 0.0 <= fz < n2 - 1):
+        return np.inf
+    i, j, k = int(fx), int(fy), int(fz)
+    u, v, w = fx - i, fy - j, fz - k
+    c00 = vals[i, j, k] * (1 - u) + vals[i + 1, j, k] * u
+    c10 = vals[i, j + 1, k] * (1 - u) + vals[i + 1, j + 1, k] * u
+    c01 = vals[i, j, k + 1] * (1 - u) + vals[i + 1, j, k + 1] * u
+    c11 = vals[i, j + 1, k + 1] * (1 - u) + vals[i + 1, j + 1, k + 1] * u
+    return (c00 * (1 - v) + c10 * v) * (1 - w) + (c01 * (1 - v) + c11 * v) * w
+
+
+@njit(cache=True)
+def _ring_fade(g, lo, h, vals, s0, width, n):
+    """Weight (R, S) of each ring of the grid ``g`` (R+1, S+1, 3; body frame) in the wake
+    potential seen by the body: with s_lb a lower bound of the signed distance of the ring's
+    two triangles (the smallest at (n+1)(n+2)/2 sample points of each, less the largest edge
+    / n), w = 0 for s_lb <= s0, 1 for s_lb >= s0 + width, and the C¹ ramp 3t² - 2t³ between.
+    Every quantity is continuous in the vertices (fixed samples), so w is too."""
+    nr, ns = g.shape[0] - 1, g.shape[1] - 1
+    n0, n1, n2 = vals.shape
+    hi = (lo[0] + (n0 - 1) * h, lo[1] + (n1 - 1) * h, lo[2] + (n2 - 1) * h)
+    out = np.ones((nr, ns))
+    for i in range(nr):
+        for j in range(ns):
+            c = (g[i, j], g[i + 1, j], g[i + 1, j + 1], g[i, j + 1])
+            off = False
+            for ax in range(3):
+                cmin = min(c[0][ax], c[1][ax], c[2][ax], c[3][ax])
+                cmax = max(c[0][ax], c[1][ax], c[2][ax], c[3][ax])
+                if cmax < lo[ax] or cmin > hi[ax]:
+                    off = True
+            if off:
+                continue
+            edge = 0.0
+            for a, b in ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2)):
+                d = c[b] - c[a]
+                edge = max(edge, math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2))
+            smin = np.inf
+            for t in range(2):
+                p0, p1, p2 = c[0], c[1 + t], c[2 + t]
+                for u in range(n + 1):
+                    for v in range(n + 1 - u):
+                        x = p0 + (u / n) * (p1 - p0) + (v / n) * (p2 - p0)
+                        smin = min(smin, _trilinear(x[0], x[1], x[2], lo, h, vals))
+            tt = (smin - edge / n - s0) / width
+            if tt <= 0.0:
+                out[i, j] = 0.0
+            elif tt < 1.0:
+                out[i, j] = tt * tt * (3.0 - 2.0 * tt)
+    return out
+
+
+class RingFade:
+    """Which wake rings the body sees: a ring whose sheet comes near the body surface is faded
+    out of the wakes' potential on the body (module doc, "Wake rings at the body").
+
+    The signed distance from the surface (:func:`_softmin_plane_distance`, ℓ = the median panel
+    diameter D) is tabulated once on a grid of spacing D/2 over the body's box widened by the
+    band, and interpolated trilinearly (continuous).  A ring's weight (:func:`_ring_fade`) is 0
+    within ``s0`` of the surface, 1 beyond ``s0 + width``, a C¹ ramp between.
+
+    Args:
+        mesh: the closed body mesh (body frame).
+        width: ramp width in median panel diameters (> 0).
+        s0: the inner edge of the ramp in median panel diameters (>= 0): a margin for the
+            grid's interpolation error, so that a sheet through a collocation point (slightly
+            inside the surface) has weight 0.
+    """
+
+    def __init__(self, mesh: SurfaceMesh, width: float = 1.0, s0: float = 0.1):
+        D = float(np.median(mesh.diameters))
+        self.width = require_range("wake_fade", width, 0.0, 100.0, lo_open=True) * D
+        self.s0 = float(s0) * D
+        self.h = 0.5 * D
+        margin = self.s0 + self.width + 2.0 * self.h
+        self.lo = mesh.vertices.min(axis=0) - margin
+        n = np.ceil((mesh.vertices.max(axis=0) + margin - self.lo) / self.h).astype(int) + 1
+        # nodes symmetric about y = 0, so that a ring and its image in the half model get the
+        # same weight at a mirror-symmetric body (the half system needs a symmetric potential)
+        half_y = int(np.ceil((np.abs(mesh.vertices[:, 1]).max() + margin) / self.h))
+        self.lo[1], n[1] = -half_y * self.h, 2 * half_y + 1
+        axes = [self.lo[k] + self.h * np.arange(n[k]) for k in range(3)]
+        nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        self.values = _softmin_plane_distance(nodes, mesh.centroids, mesh.normals,
+                                              D * D).reshape(tuple(n))
+
+    def distance(self, points_b: np.ndarray) -> np.ndarray:
+        """The tabulated signed distance at body-frame points (+inf beyond the grid)."""
+        return np.array([_trilinear(x, y, z, self.lo, self.h, self.values)
+                         for x, y, z in np.asarray(points_b, dtype=float)])
+
+    def weights(self, grid_b: np.ndarray) -> np.ndarray:
+        """Weights ``(R, S)`` of the rings of a grid ``(R+1, S+1, 3)`` in the body frame."""
+        return _ring_fade(np.ascontiguousarray(grid_b, dtype=float), self.lo, self.h,
+                          self.values, self.s0, self.width, FADE_SAMPLES)
+
+
 def wake_potential_doublet(points: np.ndarray, surfaces, symmetry: bool,
                            theta: float | None = None, far: HarmonicFarField | None = None,
-                           centre: np.ndarray | None = None) -> np.ndarray:
+                           centre: np.ndarray | None = None, fade=None) -> np.ndarray:
     """Wake potential ``(m,)`` at ``points`` as the direct solid-angle potential of the wakes'
     doublet sheets (and images), :func:`sheet_potential`: exact, or with ``theta`` blocks of
     :data:`WAKE_BLOCK` rings as multipoles beyond that opening criterion; with ``far`` (built
     for these ``points``, body centre at ``centre``) the far rows' potential by its
-    :class:`HarmonicFarField`."""
+    :class:`HarmonicFarField`.  ``fade``: a function of a ring grid ``(R+1, S+1, 3)``
+    (inertial, the image already mirrored) giving each ring's weight ``(R, S)``
+    (:class:`RingFade`, via :meth:`BodyCoupling.ring_weights`); the rings' circulations are
+    multiplied by it."""
     use_far = far is not None and far.coarse is not None
     out = np.zeros(len(points))
     out_c = np.zeros(len(far.coarse)) if use_far else None
     for s in surfaces:
         if s.n_rows > 0:
-            grid, gam = s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows]
+            grid, gam0 = s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows]
             for mirror in (False, True) if symmetry else (False,):
+                gam = gam0
+                if fade is not None:
+                    gam = gam0 * fade(grid * np.array([1.0, -1.0, 1.0]) if mirror else grid)
                 rows = None
                 if use_far:
                     g = grid * np.array([1.0, -1.0, 1.0]) if mirror else grid
@@ -595,12 +733,13 @@ class BodyCoupling:
         n_gauss: Gauss nodes of the wake-potential line integral (eq. 10).
         length: scale L of the line integral's mapping to infinity (m), e.g. the wing length.
         push_offset: distance outside the surface a wake vertex is put when pushed out (m).
-        wake_potential, wake_theta, wake_far: as :class:`CoupledUVLMBody`.
+        wake_potential, wake_theta, wake_far, wake_fade: as :class:`CoupledUVLMBody`.
     """
 
     def __init__(self, body: PanelBody, rho: float, n_gauss: int, length: float,
                  push_offset: float, wake_potential: str = "doublet",
-                 wake_theta: float | None = None, wake_far: bool = True):
+                 wake_theta: float | None = None, wake_far: bool = True,
+                 wake_fade: float | None = None):
         self.body = body
         self.state = body.unsteady(rho=rho)
         self.n_gauss = require_int_range("n_gauss", n_gauss, 2, 200)
@@ -613,6 +752,9 @@ class BodyCoupling:
         self.wake_potential = wake_potential
         self.wake_theta = _theta("wake_theta", wake_theta)
         self.wake_far = bool(wake_far)
+        self.fade = None if wake_fade is None else RingFade(body.mesh, wake_fade)
+        self.n_faded = 0  # wake rings (and images) seen with weight < 1, summed over levels
+        self.weights: list[np.ndarray] = []  # the ring weights of the latest solve, in order
         self._far: dict[bool, HarmonicFarField] = {}  # per symmetry: half or all points
         m = body.mesh
         self._lo = m.vertices.min(axis=0)
@@ -644,6 +786,14 @@ class BodyCoupling:
                                        *self.body._geo)
             out[cand] = phi > 0.5  # +1 inside, 0 outside (outward normals)
         return out
+
+    def ring_weights(self, grid: np.ndarray) -> np.ndarray:
+        """Weights ``(R, S)`` of the rings of an inertial ring grid in the wakes' potential on
+        the body at the current pose (:class:`RingFade`); counted and kept in order of use."""
+        w = self.fade.weights(self.to_body(grid.reshape(-1, 3)).reshape(grid.shape))
+        self.n_faded += int(np.count_nonzero(w < 1.0))
+        self.weights.append(w)
+        return w
 
     def sources(self) -> np.ndarray:
         _, _, v, om = self.pose
@@ -722,8 +872,10 @@ class BodyCoupling:
                 if symmetry not in self._far:
                     self._far[symmetry] = HarmonicFarField(mesh.centroids[rows])
                 far = self._far[symmetry]
+            self.weights = []
             phi_w = wake_potential_doublet(xc, surfaces, symmetry, self.wake_theta, far,
-                                           None if far is None else far.centre_b @ R.T + p)
+                                           None if far is None else far.centre_b @ R.T + p,
+                                           None if self.fade is None else self.ring_weights)
         else:
             phi_w = wake_potential_line(xc, surfaces, t, options, symmetry, self.n_gauss,
                                         self.length, self.core_sq)
@@ -849,6 +1001,10 @@ class CoupledUVLMBody(UVLMAero):
             :data:`WAKE_FAR_RATIO` body radii by its :class:`HarmonicFarField` (exact values
             at a few body points, solid harmonics to degree :data:`WAKE_FAR_DEGREE`); False:
             every body point sees every ring.
+        wake_fade: None (default: off): every wake ring enters the body's wake potential
+            with its circulation; a width in median body panel diameters: a ring whose
+            sheet comes within 0.1 + ``wake_fade`` diameters of the body surface is faded out
+            of it (:class:`RingFade`; module doc, "Wake rings at the body").
 
     The wrench on joint 1 is the body's (about the body origin, body frame); the wing joints
     carry the wings' as in :class:`UVLMAero`.  ``coupling`` (:class:`BodyCoupling`) holds the
@@ -865,7 +1021,8 @@ class CoupledUVLMBody(UVLMAero):
                  record_frames: bool = False, n_axial: int = 32, n_circ: int = 20,
                  mesh: SurfaceMesh | None = None, n_gauss: int = 16,
                  wake_potential: str = "doublet", wings: bool = True,
-                 wake_theta: float | None = None, wake_far: bool = True):
+                 wake_theta: float | None = None, wake_far: bool = True,
+                 wake_fade: float | None = None):
         super().__init__(nc, ns, options, half_model, record_frames)
         self.n_axial = require_int_range("n_axial", n_axial, 4, 400)
         self.n_circ = require_int_range("n_circ", n_circ, 4, 400)
@@ -877,6 +1034,8 @@ class CoupledUVLMBody(UVLMAero):
         self.wake_potential = wake_potential
         self.wake_theta = _theta("wake_theta", wake_theta)
         self.wake_far = bool(wake_far)
+        self.wake_fade = (None if wake_fade is None else
+                          require_range("wake_fade", wake_fade, 0.0, 100.0, lo_open=True))
         self.wings = bool(wings)
         self.panel_body: PanelBody | None = None
         self.coupling: BodyCoupling | None = None
@@ -901,7 +1060,8 @@ class CoupledUVLMBody(UVLMAero):
         offset = float(np.median(self.panel_body.mesh.diameters))
         self.coupling = BodyCoupling(self.panel_body, self.options.rho, self.n_gauss,
                                      float(np.max(pf.y) - np.min(pf.y)), offset,
-                                     self.wake_potential, self.wake_theta, self.wake_far)
+                                     self.wake_potential, self.wake_theta, self.wake_far,
+                                     self.wake_fade)
         return _CoupledSolver(self.lattices, self.options, self.half_model, self.coupling)
 
     def _body_pose(self, q: np.ndarray, v: np.ndarray):
