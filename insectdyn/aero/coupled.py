@@ -76,6 +76,28 @@ differ by up to Γ/2, and that difference switches sign when the filament crosse
 jump in time that ∂Φ/∂t (eq. 11) turns into pressure spikes.  Measured in tethered flight
 (docs/validation/panel.md sec. 5) the line integral made the body's wingbeat-mean loads
 scatter by the weight's order, hence the default.
+
+Wake rings at the body (``wake_fade``, opt-in; docs/validation/panel.md sec. 5, item 6).  The
+push-out keeps the wake's vertices outside the body, not its rings: a ring up to a body radius
+long (more at coarse time steps) can span the abdomen with its vertices outside, and its sheet
+then passes body collocation points, where its potential jumps by Γ.  Φ_wake at such a point
+jumps between two time levels, eq. 11 turns that into a pressure spike, and which level it
+falls at depends on the kinematics: the wingbeat-mean loads are discontinuous in (f, φ̄, ᾱ)
+and the trims' difference Jacobians meet the jump (measured at 2 m/s, 2 x 4 panels, 16 steps:
+r_z jumps by 0.023 between kinematics 2e-4 rad of φ̄ apart; Φ_wake at one mirror pair of
+abdomen points differs by one ring's Γ, 0.060 m²/s, the body force at one step by 5.5 mN; the
+averaged trim stalls at 2.8e-3).  With ``wake_fade`` each wake ring's circulation in the wake
+potential seen by the body is multiplied by a weight (:class:`RingFade`) that is 0 while its
+sheet is within 0.1 D of the surface (D the median panel diameter) and 1 beyond
+(0.1 + wake_fade) D, a C¹ ramp between, every part continuous in the ring's vertices: the
+body's potential, μ and loads are continuous in time and in the kinematics (tested), and the
+joint system is solved as exactly (its Dirichlet rows with the faded wake vanish to 1e-10,
+tested).  The faded ring still acts on the wings and the wake, and the body still convects it;
+what is dropped is the body's response to the wake within about (1 + wake_fade) D of its
+surface, which constant-strength panels of size D do not resolve anyway.  With it the quick
+averaged trim at 2 m/s converges (3e-8 in 29 evaluations).  Off by default: it changes the body
+loads (at the 2 m/s quick trim the body's mean lift falls from ≈ 1.0-1.4 to 0.25 mN) and
+the default lattice's trim converged without it and stalled with it at 5.6e-5 (panel.md).
 """
 
 from __future__ import annotations
@@ -755,6 +777,8 @@ class BodyCoupling:
         self.fade = None if wake_fade is None else RingFade(body.mesh, wake_fade)
         self.n_faded = 0  # wake rings (and images) seen with weight < 1, summed over levels
         self.weights: list[np.ndarray] = []  # the ring weights of the latest solve, in order
+        self.bound_weights = None  # the bound rings' weights of the latest solve (all lattices)
+        self.n_faded_bound = 0  # bound rings with weight < 1, summed over the levels
         self._far: dict[bool, HarmonicFarField] = {}  # per symmetry: half or all points
         m = body.mesh
         self._lo = m.vertices.min(axis=0)
@@ -891,6 +915,8 @@ class BodyCoupling:
             y = inv_h @ np.column_stack([a_bw, phi_w])
             mu0 = lu_solve(body._lu, -s_sigma) - y[expand, -1]
             Z = y[expand, :-1]
+        if self.fade is not None:  # bound rings near the body faded too (module doc)
+            a_ww, a_wb, b_w, clip = self._fade_rows(surfaces, a_ww, a_wb, b_w, clip)
         a_wb[clip] = 0.0
         b_w[clip] = 0.0
         a = a_ww - a_wb @ Z
@@ -916,6 +942,20 @@ class BodyCoupling:
         self.u_wing = (u_src_b + np.einsum("ijk,j->ik", vd, mu)) @ R.T
         self._tick("solve", tic)
         return gam
+
+    def _fade_rows(self, surfaces, a_ww, a_wb, b_w, clip):
+        """Wing rows with the bound rings' :class:`RingFade` weights w: row i becomes
+        w_i (its Neumann row) + (1 - w_i) A_ii Γ_i = 0, so Γ_i goes continuously from the
+        Neumann solution (w = 1, the ring farther than the band from the body) to 0 (w = 0,
+        its sheet within 0.1 D of the surface: clipped), where the hard clip jumps."""
+        w = np.concatenate([self.fade.weights(self.to_body(s.rings.reshape(-1, 3)).reshape(
+            s.rings.shape)).ravel() for s in surfaces])
+        self.bound_weights = w
+        self.n_faded_bound += int(np.count_nonzero(w < 1.0))
+        d = np.diag(a_ww).copy()
+        a_ww = a_ww * w[:, None]
+        a_ww[np.diag_indices_from(a_ww)] += (1.0 - w) * d
+        return a_ww, a_wb * w[:, None], b_w * w, clip | (w == 0.0)
 
     def pressure(self, t: float) -> PanelResult:
         """Eq. 11 at the solved level (∂Φ/∂t from the μ history), eq. 12 loads; advances the

@@ -152,7 +152,8 @@ def broyden_levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0
         gain = -1.0
         if r_new is not None:
             s = z_new - z
-            J = J + np.outer(r_new - r - J @ s, s) / (s @ s)
+            if s @ s > 0:  # a step below z's round-off leaves z unchanged: no secant to fit
+                J = J + np.outer(r_new - r - J @ s, s) / (s @ s)
             gain = float(r @ r - r_new @ r_new) / max(float(h @ (mu * h - g)), 1e-300)
         if gain > 0:
             z, r = z_new, r_new

@@ -441,3 +441,98 @@ def test_no_penetration_with_the_far_wake(hawkmoth):
     wake = sum(sheet_potential(xc, s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows],
                                s.sign, m) for s in sol._surf for m in (False, True))
     assert np.abs(phi + wake).max() < 1e-6 * np.abs(wake).max()
+
+
+# ---------------------------------------------------------------------------------------------
+# wake rings at the body (RingFade, wake_fade): docs/validation/panel.md sec. 5
+# ---------------------------------------------------------------------------------------------
+def _ring_through_the_abdomen(mesh, z):
+    """A flat 2 mm x 8 mm ring at height z across the abdomen (x at 0.6 of the tail's x),
+    wider than the body there: it spans the abdomen with its vertices outside it."""
+    x0 = 0.6 * mesh.vertices[:, 0].min()
+    g = np.array([[[x0 - 1e-3, -4e-3, z], [x0 - 1e-3, 4e-3, z]],
+                  [[x0 + 1e-3, -4e-3, z], [x0 + 1e-3, 4e-3, z]]])
+    return g
+
+
+def test_ring_fade_makes_the_wake_potential_on_the_body_continuous(hawkmoth):
+    """A wake ring that spans the abdomen with its vertices outside (item 4 of panel.md sec. 5)
+    moved vertically through the body: its unit potential at the collocation points jumps by
+    ≈ 1 (the doublet sheet's jump) wherever the sheet passes a collocation point, at any step
+    size; weighted by RingFade it is continuous: its largest change between neighbouring
+    positions halves with the step (ratio > 1.8 measured over h and h/2), because the weight
+    is 0 at every position where a collocation point is about to cross (asserted), 1 far from
+    the body and in (0, 1) on the ramp between."""
+    from insectdyn.aero.coupled import RingFade  # noqa: PLC0415
+    from insectdyn.aero.mesh import body_mesh  # noqa: PLC0415
+
+    mesh = body_mesh(hawkmoth, 12, 8)
+    fade = RingFade(mesh, 1.0)
+    r = np.abs(mesh.vertices[:, 2]).max()
+    one = np.ones((1, 1))
+    jumps = []
+    for n in (400, 800):
+        zs = np.linspace(-4.0 * r, 4.0 * r, n + 1)
+        raw, faded, ws = [], [], []
+        for z in zs:
+            g = _ring_through_the_abdomen(mesh, z)
+            phi = sheet_potential(mesh.centroids, g, one)
+            w = fade.weights(g)[0, 0]
+            raw.append(phi), faded.append(w * phi), ws.append(w)
+        raw, faded, ws = np.array(raw), np.array(faded), np.array(ws)
+        d_raw = np.abs(np.diff(raw, axis=0)).max(axis=1)
+        crossing = d_raw > 0.5
+        assert crossing.any() and d_raw.max() > 0.9  # the sheet's jump, at any step
+        assert np.all(ws[:-1][crossing] == 0.0) and np.all(ws[1:][crossing] == 0.0)
+        assert ws[0] == 1.0 and ws[-1] == 1.0 and np.any((ws > 0) & (ws < 1))
+        jumps.append(np.abs(np.diff(faded, axis=0)).max())
+    assert jumps[0] / jumps[1] > 1.8
+    assert jumps[1] < 0.1
+
+
+def test_no_penetration_with_the_faded_wake(hawkmoth, kin):
+    """With wake_fade the joint system is solved as exactly: the Dirichlet rows recomputed
+    from their parts with the faded wake (each ring's circulation times its weight, the
+    weights the model used, in its order) vanish to 1e-10 of |Sσ| after 14 steps in which
+    rings were faded; the ring and its image get the same weight (the half system's
+    symmetry), else this would fail at ~5e-4 (measured with an asymmetric table)."""
+    aero = coarse(wake_fade=1.0).bind(hawkmoth)
+    march(hawkmoth, kin, aero, 14)
+    c, sol = aero.coupling, aero.solver
+    assert c.n_faded > 0 and any(np.any(w < 1.0) for w in c.weights)
+    S, xc, phi = _body_rows_without_wakes(aero)
+    weights = iter(c.weights)
+    for s in sol._surf:
+        if s.n_rows:
+            for m in (False, True):
+                phi += sheet_potential(xc, s.wake_verts[: s.n_rows + 1],
+                                       s.wake_gamma[: s.n_rows] * next(weights), s.sign, m)
+    assert np.abs(phi).max() < 1e-10 * np.abs(S @ c.sigma).max()
+    assert c.residual < 1e-10
+    # the bound rings near the body are faded too: weight 0 rings carry no circulation
+    gam = np.concatenate([s.gamma.ravel() for s in sol._surf])
+    wb = c.bound_weights
+    assert c.n_faded_bound > 0 and np.any(wb == 0.0) and np.all((wb >= 0) & (wb <= 1))
+    assert np.abs(gam[wb == 0.0]).max() < 1e-12 * np.abs(gam).max()
+
+
+def test_wake_fade_bad_input():
+    from insectdyn.errors import ParameterError  # noqa: PLC0415
+
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ParameterError, match="wake_fade"):
+            CoupledUVLMBody(wake_fade=bad)
+
+
+@pytest.mark.slow
+def test_quick_trim_converges_with_the_faded_wake(hawkmoth):
+    """The averaged trim of uvlm+body at the study's quick resolution (2 x 4 panels, 16 steps a
+    wingbeat, 2 m/s) converges with wake_fade (residual <= 1e-7; measured 2.2e-8 in 11
+    evaluations); without it the residual is not smooth in the kinematics (a wake ring's jump
+    crosses a body collocation point, a root panel is clipped or not) and the solve stalls at
+    2.8e-3 (panel.md sec. 5)."""
+    from insectdyn.flight.trim import trim as trim_  # noqa: PLC0415
+
+    aero = CoupledUVLMBody(nc=2, ns=4, wake_fade=1.0).bind(hawkmoth)
+    tr = trim_(hawkmoth, 2.0, aero=aero, method="averaged", n_steps=16)
+    assert tr.converged and tr.residual <= 1e-7
