@@ -86,18 +86,23 @@ falls at depends on the kinematics: the wingbeat-mean loads are discontinuous in
 and the trims' difference Jacobians meet the jump (measured at 2 m/s, 2 x 4 panels, 16 steps:
 r_z jumps by 0.023 between kinematics 2e-4 rad of φ̄ apart; Φ_wake at one mirror pair of
 abdomen points differs by one ring's Γ, 0.060 m²/s, the body force at one step by 5.5 mN; the
-averaged trim stalls at 2.8e-3).  With ``wake_fade`` each wake ring's circulation in the wake
-potential seen by the body is multiplied by a weight (:class:`RingFade`) that is 0 while its
-sheet is within 0.1 D of the surface (D the median panel diameter) and 1 beyond
-(0.1 + wake_fade) D, a C¹ ramp between, every part continuous in the ring's vertices: the
-body's potential, μ and loads are continuous in time and in the kinematics (tested), and the
-joint system is solved as exactly (its Dirichlet rows with the faded wake vanish to 1e-10,
-tested).  The faded ring still acts on the wings and the wake, and the body still convects it;
-what is dropped is the body's response to the wake within about (1 + wake_fade) D of its
-surface, which constant-strength panels of size D do not resolve anyway.  With it the quick
-averaged trim at 2 m/s converges (3e-8 in 29 evaluations).  Off by default: it changes the body
-loads (at the 2 m/s quick trim the body's mean lift falls from ≈ 1.0-1.4 to 0.25 mN) and
-the default lattice's trim converged without it and stalled with it at 5.6e-5 (panel.md).
+averaged trim stalls at 2.8e-3).  The hard clip of the wing's root panels is a second jump
+(a 2 x 4 root panel is 1/8 of the wing).  With ``wake_fade`` every ring near the body gets a
+weight (:class:`RingFade`) that is 0 while its sheet is within 0.1 D of the surface (D the
+median panel diameter) and 1 beyond (0.1 + wake_fade) D, a C¹ ramp between, every part
+continuous in the ring's vertices.  A wake ring's circulation in the wake potential seen by the
+body is multiplied by it; a bound ring's Neumann row i becomes
+``w_i (row i) + (1 - w_i) A_ii Γ_i = 0``, so Γ_i goes to 0 continuously where the hard clip
+(kept: corners or collocation point inside) jumped.  The body's potential, μ, the loads and
+the trims' residual are then continuous (tested), and the joint system is solved as exactly
+(its Dirichlet rows with the faded wake vanish to 1e-10, tested).  A faded wake ring still acts
+on the wings and the wake, and the body still convects it; what is dropped is the body's
+response to the wake within about (1.1 + wake_fade) D of its surface, which constant-strength
+panels of size D do not resolve anyway, and the wing root within 1.1 D of the body.  With it
+the averaged trims at 2 m/s converge (quick lattice 2.2e-8 in 11 evaluations, default 3.4e-8
+in 13) and at 3 m/s (quick, 5e-9 in 15), the periodic ones at 2 and 3 m/s (quick).  Off by
+default: it is a modelling choice that moves the trim (default lattice, 2 m/s: f by 0.78 Hz,
+ᾱ by 2.2°; widths 0.25 and 1 agree to 0.01°), and the checks of the unfaded model stand.
 """
 
 from __future__ import annotations
@@ -1042,9 +1047,12 @@ class CoupledUVLMBody(UVLMAero):
             at a few body points, solid harmonics to degree :data:`WAKE_FAR_DEGREE`); False:
             every body point sees every ring.
         wake_fade: None (default: off): every wake ring enters the body's wake potential
-            with its circulation; a width in median body panel diameters: a ring whose
-            sheet comes within 0.1 + ``wake_fade`` diameters of the body surface is faded out
-            of it (:class:`RingFade`; module doc, "Wake rings at the body").
+            with its circulation and the wing's root panels are clipped by the hard test; a
+            width in median body panel diameters: a wake ring whose sheet comes within
+            0.1 + ``wake_fade`` diameters of the body surface is faded out of the body's wake
+            potential, and a bound ring likewise out of the wing system (:class:`RingFade`;
+            module doc, "Wake rings at the body"), which makes the trims' residual
+            continuous.
 
     The wrench on joint 1 is the body's (about the body origin, body frame); the wing joints
     carry the wings' as in :class:`UVLMAero`.  ``coupling`` (:class:`BodyCoupling`) holds the
