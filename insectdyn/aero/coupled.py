@@ -654,11 +654,6 @@ class RingFade:
         self.values = _softmin_plane_distance(nodes, mesh.centroids, mesh.normals,
                                               D * D).reshape(tuple(n))
 
-    def distance(self, points_b: np.ndarray) -> np.ndarray:
-        """The tabulated signed distance at body-frame points (+inf beyond the grid)."""
-        return np.array([_trilinear(x, y, z, self.lo, self.h, self.values)
-                         for x, y, z in np.asarray(points_b, dtype=float)])
-
     def weights(self, grid_b: np.ndarray) -> np.ndarray:
         """Weights ``(R, S)`` of the rings of a grid ``(R+1, S+1, 3)`` in the body frame."""
         return _ring_fade(np.ascontiguousarray(grid_b, dtype=float), self.lo, self.h,
