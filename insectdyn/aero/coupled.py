@@ -1054,7 +1054,9 @@ class CoupledUVLMBody(UVLMAero):
     latest body solution, the residual of the joint solve, the push-out and clip counts.
 
     Forward flight (2-4 m/s) only for now: in hover the wake stays at the body and the body
-    loads follow the push-out offset (docs/validation/panel.md sec. 5, item 5).
+    loads follow the push-out offset (docs/validation/panel.md sec. 5, item 5); with
+    ``wake_fade`` they do not (median body |F| 0.2-0.5 mN for offsets of 1-6 panel diameters,
+    against 131-17 mN without), because the sheet that hugs the body lies within the band.
     """
 
     name = "uvlm+body"
