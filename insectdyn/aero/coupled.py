@@ -76,6 +76,33 @@ differ by up to Γ/2, and that difference switches sign when the filament crosse
 jump in time that ∂Φ/∂t (eq. 11) turns into pressure spikes.  Measured in tethered flight
 (docs/validation/panel.md sec. 5) the line integral made the body's wingbeat-mean loads
 scatter by the weight's order, hence the default.
+
+Wake rings at the body (``wake_fade``, opt-in; docs/validation/panel.md sec. 5, item 6).  The
+push-out keeps the wake's vertices outside the body, not its rings: a ring up to a body radius
+long (more at coarse time steps) can span the abdomen with its vertices outside, and its sheet
+then passes body collocation points, where its potential jumps by Γ.  Φ_wake at such a point
+jumps between two time levels, eq. 11 turns that into a pressure spike, and which level it
+falls at depends on the kinematics: the wingbeat-mean loads are discontinuous in (f, φ̄, ᾱ)
+and the trims' difference Jacobians meet the jump (measured at 2 m/s, 2 x 4 panels, 16 steps:
+r_z jumps by 0.023 between kinematics 2e-4 rad of φ̄ apart; Φ_wake at one mirror pair of
+abdomen points differs by one ring's Γ, 0.060 m²/s, the body force at one step by 5.5 mN; the
+averaged trim stalls at 2.8e-3).  The hard clip of the wing's root panels is a second jump
+(a 2 x 4 root panel is 1/8 of the wing).  With ``wake_fade`` every ring near the body gets a
+weight (:class:`RingFade`) that is 0 while its sheet is within 0.1 D of the surface (D the
+median panel diameter) and 1 beyond (0.1 + wake_fade) D, a C¹ ramp between, every part
+continuous in the ring's vertices.  A wake ring's circulation in the wake potential seen by the
+body is multiplied by it; a bound ring's Neumann row i becomes
+``w_i (row i) + (1 - w_i) A_ii Γ_i = 0``, so Γ_i goes to 0 continuously where the hard clip
+(kept: corners or collocation point inside) jumped.  The body's potential, μ, the loads and
+the trims' residual are then continuous (tested), and the joint system is solved as exactly
+(its Dirichlet rows with the faded wake vanish to 1e-10, tested).  A faded wake ring still acts
+on the wings and the wake, and the body still convects it; what is dropped is the body's
+response to the wake within about (1.1 + wake_fade) D of its surface, which constant-strength
+panels of size D do not resolve anyway, and the wing root within 1.1 D of the body.  With it
+the averaged trims at 2 m/s converge (quick lattice 2.2e-8 in 11 evaluations, default 3.4e-8
+in 13) and at 3 m/s (quick, 5e-9 in 15), the periodic ones at 2 and 3 m/s (quick).  Off by
+default: it is a modelling choice that moves the trim (default lattice, 2 m/s: f by 0.78 Hz,
+ᾱ by 2.2°; widths 0.25 and 1 agree to 0.01°), and the checks of the unfaded model stand.
 """
 
 from __future__ import annotations
@@ -100,7 +127,8 @@ from insectdyn.aero.uvlm_model import UVLMAero
 from insectdyn.errors import ParameterError, StepRejected
 from insectdyn.validation import require_int_range, require_range
 
-__all__ = ["BODY_THETA", "BodyCoupling", "CoupledUVLMBody", "HarmonicFarField", "WAKE_BLOCK",
+__all__ = ["BODY_THETA", "BodyCoupling", "CoupledUVLMBody", "FADE_SAMPLES", "HarmonicFarField",
+           "RingFade", "WAKE_BLOCK",
            "WAKE_FAR_DEGREE", "WAKE_FAR_RATIO", "WAKE_POTENTIALS", "ring_potential_matrix",
            "sheet_potential", "wake_potential_doublet", "wake_potential_line"]
 
@@ -506,21 +534,153 @@ def _solid_harmonics(x: np.ndarray, degree: int) -> np.ndarray:
     return np.array(cols).T
 
 
+#: Sample points per edge of each triangle of a wake ring in the ring-body proximity test
+#: (:func:`_ring_fade`): (n + 1)(n + 2)/2 a triangle.
+FADE_SAMPLES = 12
+
+
+@njit(cache=True, parallel=True)
+def _softmin_plane_distance(points, cen, nrm, ell2):
+    """Signed distance from the body surface, approximate and continuous: the plane distances
+    (x - c_k)·n_k of the panels averaged with weights exp(-(|x - c_k|² - d²_min)/ℓ²), which
+    favour the nearest panels and vary continuously with x (a nearest-panel choice would
+    jump).  Negative inside; exact on a panel's plane near its centroid."""
+    out = np.empty(points.shape[0])
+    for m in prange(points.shape[0]):
+        px, py, pz = points[m, 0], points[m, 1], points[m, 2]
+        dmin = np.inf
+        for k in range(cen.shape[0]):
+            d2 = (px - cen[k, 0]) ** 2 + (py - cen[k, 1]) ** 2 + (pz - cen[k, 2]) ** 2
+            dmin = min(dmin, d2)
+        num = den = 0.0
+        for k in range(cen.shape[0]):
+            dx, dy, dz = px - cen[k, 0], py - cen[k, 1], pz - cen[k, 2]
+            w = math.exp(-(dx * dx + dy * dy + dz * dz - dmin) / ell2)
+            num += w * (dx * nrm[k, 0] + dy * nrm[k, 1] + dz * nrm[k, 2])
+            den += w
+        out[m] = num / den
+    return out
+
+
+@njit(cache=True, inline="always")
+def _trilinear(x, y, z, lo, h, vals):
+    """Trilinear interpolation of the grid ``vals`` (origin ``lo``, spacing ``h``); +inf
+    outside the grid (the grid reaches beyond the fade band)."""
+    n0, n1, n2 = vals.shape
+    fx, fy, fz = (x - lo[0]) / h, (y - lo[1]) / h, (z - lo[2]) / h
+    if not (0.0 <= fx < n0 - 1 and 0.0 <= fy < n1 - 1 and 0.0 <= fz < n2 - 1):
+        return np.inf
+    i, j, k = int(fx), int(fy), int(fz)
+    u, v, w = fx - i, fy - j, fz - k
+    c00 = vals[i, j, k] * (1 - u) + vals[i + 1, j, k] * u
+    c10 = vals[i, j + 1, k] * (1 - u) + vals[i + 1, j + 1, k] * u
+    c01 = vals[i, j, k + 1] * (1 - u) + vals[i + 1, j, k + 1] * u
+    c11 = vals[i, j + 1, k + 1] * (1 - u) + vals[i + 1, j + 1, k + 1] * u
+    return (c00 * (1 - v) + c10 * v) * (1 - w) + (c01 * (1 - v) + c11 * v) * w
+
+
+@njit(cache=True)
+def _ring_fade(g, lo, h, vals, s0, width, n):
+    """Weight (R, S) of each ring of the grid ``g`` (R+1, S+1, 3; body frame) in the wake
+    potential seen by the body: with s_lb a lower bound of the signed distance of the ring's
+    two triangles (the smallest at (n+1)(n+2)/2 sample points of each, less the largest edge
+    / n), w = 0 for s_lb <= s0, 1 for s_lb >= s0 + width, and the C¹ ramp 3t² - 2t³ between.
+    Every quantity is continuous in the vertices (fixed samples), so w is too."""
+    nr, ns = g.shape[0] - 1, g.shape[1] - 1
+    n0, n1, n2 = vals.shape
+    hi = (lo[0] + (n0 - 1) * h, lo[1] + (n1 - 1) * h, lo[2] + (n2 - 1) * h)
+    out = np.ones((nr, ns))
+    for i in range(nr):
+        for j in range(ns):
+            c = (g[i, j], g[i + 1, j], g[i + 1, j + 1], g[i, j + 1])
+            off = False
+            for ax in range(3):
+                cmin = min(c[0][ax], c[1][ax], c[2][ax], c[3][ax])
+                cmax = max(c[0][ax], c[1][ax], c[2][ax], c[3][ax])
+                if cmax < lo[ax] or cmin > hi[ax]:
+                    off = True
+            if off:
+                continue
+            edge = 0.0
+            for a, b in ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2)):
+                d = c[b] - c[a]
+                edge = max(edge, math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2))
+            smin = np.inf
+            for t in range(2):
+                p0, p1, p2 = c[0], c[1 + t], c[2 + t]
+                for u in range(n + 1):
+                    for v in range(n + 1 - u):
+                        x = p0 + (u / n) * (p1 - p0) + (v / n) * (p2 - p0)
+                        smin = min(smin, _trilinear(x[0], x[1], x[2], lo, h, vals))
+            tt = (smin - edge / n - s0) / width
+            if tt <= 0.0:
+                out[i, j] = 0.0
+            elif tt < 1.0:
+                out[i, j] = tt * tt * (3.0 - 2.0 * tt)
+    return out
+
+
+class RingFade:
+    """Which wake rings the body sees: a ring whose sheet comes near the body surface is faded
+    out of the wakes' potential on the body (module doc, "Wake rings at the body").
+
+    The signed distance from the surface (:func:`_softmin_plane_distance`, ℓ = the median panel
+    diameter D) is tabulated once on a grid of spacing D/2 over the body's box widened by the
+    band, and interpolated trilinearly (continuous).  A ring's weight (:func:`_ring_fade`) is 0
+    within ``s0`` of the surface, 1 beyond ``s0 + width``, a C¹ ramp between.
+
+    Args:
+        mesh: the closed body mesh (body frame).
+        width: ramp width in median panel diameters (> 0).
+        s0: the inner edge of the ramp in median panel diameters (>= 0): a margin for the
+            grid's interpolation error, so that a sheet through a collocation point (slightly
+            inside the surface) has weight 0.
+    """
+
+    def __init__(self, mesh: SurfaceMesh, width: float = 1.0, s0: float = 0.1):
+        D = float(np.median(mesh.diameters))
+        self.width = require_range("wake_fade", width, 0.0, 100.0, lo_open=True) * D
+        self.s0 = float(s0) * D
+        self.h = 0.5 * D
+        margin = self.s0 + self.width + 2.0 * self.h
+        self.lo = mesh.vertices.min(axis=0) - margin
+        n = np.ceil((mesh.vertices.max(axis=0) + margin - self.lo) / self.h).astype(int) + 1
+        # nodes symmetric about y = 0, so that a ring and its image in the half model get the
+        # same weight at a mirror-symmetric body (the half system needs a symmetric potential)
+        half_y = int(np.ceil((np.abs(mesh.vertices[:, 1]).max() + margin) / self.h))
+        self.lo[1], n[1] = -half_y * self.h, 2 * half_y + 1
+        axes = [self.lo[k] + self.h * np.arange(n[k]) for k in range(3)]
+        nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        self.values = _softmin_plane_distance(nodes, mesh.centroids, mesh.normals,
+                                              D * D).reshape(tuple(n))
+
+    def weights(self, grid_b: np.ndarray) -> np.ndarray:
+        """Weights ``(R, S)`` of the rings of a grid ``(R+1, S+1, 3)`` in the body frame."""
+        return _ring_fade(np.ascontiguousarray(grid_b, dtype=float), self.lo, self.h,
+                          self.values, self.s0, self.width, FADE_SAMPLES)
+
+
 def wake_potential_doublet(points: np.ndarray, surfaces, symmetry: bool,
                            theta: float | None = None, far: HarmonicFarField | None = None,
-                           centre: np.ndarray | None = None) -> np.ndarray:
+                           centre: np.ndarray | None = None, fade=None) -> np.ndarray:
     """Wake potential ``(m,)`` at ``points`` as the direct solid-angle potential of the wakes'
     doublet sheets (and images), :func:`sheet_potential`: exact, or with ``theta`` blocks of
     :data:`WAKE_BLOCK` rings as multipoles beyond that opening criterion; with ``far`` (built
     for these ``points``, body centre at ``centre``) the far rows' potential by its
-    :class:`HarmonicFarField`."""
+    :class:`HarmonicFarField`.  ``fade``: a function of a ring grid ``(R+1, S+1, 3)``
+    (inertial, the image already mirrored) giving each ring's weight ``(R, S)``
+    (:class:`RingFade`, via :meth:`BodyCoupling.ring_weights`); the rings' circulations are
+    multiplied by it."""
     use_far = far is not None and far.coarse is not None
     out = np.zeros(len(points))
     out_c = np.zeros(len(far.coarse)) if use_far else None
     for s in surfaces:
         if s.n_rows > 0:
-            grid, gam = s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows]
+            grid, gam0 = s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows]
             for mirror in (False, True) if symmetry else (False,):
+                gam = gam0
+                if fade is not None:
+                    gam = gam0 * fade(grid * np.array([1.0, -1.0, 1.0]) if mirror else grid)
                 rows = None
                 if use_far:
                     g = grid * np.array([1.0, -1.0, 1.0]) if mirror else grid
@@ -595,12 +755,13 @@ class BodyCoupling:
         n_gauss: Gauss nodes of the wake-potential line integral (eq. 10).
         length: scale L of the line integral's mapping to infinity (m), e.g. the wing length.
         push_offset: distance outside the surface a wake vertex is put when pushed out (m).
-        wake_potential, wake_theta, wake_far: as :class:`CoupledUVLMBody`.
+        wake_potential, wake_theta, wake_far, wake_fade: as :class:`CoupledUVLMBody`.
     """
 
     def __init__(self, body: PanelBody, rho: float, n_gauss: int, length: float,
                  push_offset: float, wake_potential: str = "doublet",
-                 wake_theta: float | None = None, wake_far: bool = True):
+                 wake_theta: float | None = None, wake_far: bool = True,
+                 wake_fade: float | None = None):
         self.body = body
         self.state = body.unsteady(rho=rho)
         self.n_gauss = require_int_range("n_gauss", n_gauss, 2, 200)
@@ -613,6 +774,11 @@ class BodyCoupling:
         self.wake_potential = wake_potential
         self.wake_theta = _theta("wake_theta", wake_theta)
         self.wake_far = bool(wake_far)
+        self.fade = None if wake_fade is None else RingFade(body.mesh, wake_fade)
+        self.n_faded = 0  # wake rings (and images) seen with weight < 1, summed over levels
+        self.weights: list[np.ndarray] = []  # the ring weights of the latest solve, in order
+        self.bound_weights = None  # the bound rings' weights of the latest solve (all lattices)
+        self.n_faded_bound = 0  # bound rings with weight < 1, summed over the levels
         self._far: dict[bool, HarmonicFarField] = {}  # per symmetry: half or all points
         m = body.mesh
         self._lo = m.vertices.min(axis=0)
@@ -644,6 +810,14 @@ class BodyCoupling:
                                        *self.body._geo)
             out[cand] = phi > 0.5  # +1 inside, 0 outside (outward normals)
         return out
+
+    def ring_weights(self, grid: np.ndarray) -> np.ndarray:
+        """Weights ``(R, S)`` of the rings of an inertial ring grid in the wakes' potential on
+        the body at the current pose (:class:`RingFade`); counted and kept in order of use."""
+        w = self.fade.weights(self.to_body(grid.reshape(-1, 3)).reshape(grid.shape))
+        self.n_faded += int(np.count_nonzero(w < 1.0))
+        self.weights.append(w)
+        return w
 
     def sources(self) -> np.ndarray:
         _, _, v, om = self.pose
@@ -722,8 +896,10 @@ class BodyCoupling:
                 if symmetry not in self._far:
                     self._far[symmetry] = HarmonicFarField(mesh.centroids[rows])
                 far = self._far[symmetry]
+            self.weights = []
             phi_w = wake_potential_doublet(xc, surfaces, symmetry, self.wake_theta, far,
-                                           None if far is None else far.centre_b @ R.T + p)
+                                           None if far is None else far.centre_b @ R.T + p,
+                                           None if self.fade is None else self.ring_weights)
         else:
             phi_w = wake_potential_line(xc, surfaces, t, options, symmetry, self.n_gauss,
                                         self.length, self.core_sq)
@@ -739,6 +915,8 @@ class BodyCoupling:
             y = inv_h @ np.column_stack([a_bw, phi_w])
             mu0 = lu_solve(body._lu, -s_sigma) - y[expand, -1]
             Z = y[expand, :-1]
+        if self.fade is not None:  # bound rings near the body faded too (module doc)
+            a_ww, a_wb, b_w, clip = self._fade_rows(surfaces, a_ww, a_wb, b_w, clip)
         a_wb[clip] = 0.0
         b_w[clip] = 0.0
         a = a_ww - a_wb @ Z
@@ -764,6 +942,20 @@ class BodyCoupling:
         self.u_wing = (u_src_b + np.einsum("ijk,j->ik", vd, mu)) @ R.T
         self._tick("solve", tic)
         return gam
+
+    def _fade_rows(self, surfaces, a_ww, a_wb, b_w, clip):
+        """Wing rows with the bound rings' :class:`RingFade` weights w: row i becomes
+        w_i (its Neumann row) + (1 - w_i) A_ii Γ_i = 0, so Γ_i goes continuously from the
+        Neumann solution (w = 1, the ring farther than the band from the body) to 0 (w = 0,
+        its sheet within 0.1 D of the surface: clipped), where the hard clip jumps."""
+        w = np.concatenate([self.fade.weights(self.to_body(s.rings.reshape(-1, 3)).reshape(
+            s.rings.shape)).ravel() for s in surfaces])
+        self.bound_weights = w
+        self.n_faded_bound += int(np.count_nonzero(w < 1.0))
+        d = np.diag(a_ww).copy()
+        a_ww = a_ww * w[:, None]
+        a_ww[np.diag_indices_from(a_ww)] += (1.0 - w) * d
+        return a_ww, a_wb * w[:, None], b_w * w, clip | (w == 0.0)
 
     def pressure(self, t: float) -> PanelResult:
         """Eq. 11 at the solved level (∂Φ/∂t from the μ history), eq. 12 loads; advances the
@@ -849,13 +1041,22 @@ class CoupledUVLMBody(UVLMAero):
             :data:`WAKE_FAR_RATIO` body radii by its :class:`HarmonicFarField` (exact values
             at a few body points, solid harmonics to degree :data:`WAKE_FAR_DEGREE`); False:
             every body point sees every ring.
+        wake_fade: None (default: off): every wake ring enters the body's wake potential
+            with its circulation and the wing's root panels are clipped by the hard test; a
+            width in median body panel diameters: a wake ring whose sheet comes within
+            0.1 + ``wake_fade`` diameters of the body surface is faded out of the body's wake
+            potential, and a bound ring likewise out of the wing system (:class:`RingFade`;
+            module doc, "Wake rings at the body"), which makes the trims' residual
+            continuous.
 
     The wrench on joint 1 is the body's (about the body origin, body frame); the wing joints
     carry the wings' as in :class:`UVLMAero`.  ``coupling`` (:class:`BodyCoupling`) holds the
     latest body solution, the residual of the joint solve, the push-out and clip counts.
 
     Forward flight (2-4 m/s) only for now: in hover the wake stays at the body and the body
-    loads follow the push-out offset (docs/validation/panel.md sec. 5, item 5).
+    loads follow the push-out offset (docs/validation/panel.md sec. 5, item 5); with
+    ``wake_fade`` they do not (median body |F| 0.2-0.5 mN for offsets of 1-6 panel diameters,
+    against 131-17 mN without), because the sheet that hugs the body lies within the band.
     """
 
     name = "uvlm+body"
@@ -865,7 +1066,8 @@ class CoupledUVLMBody(UVLMAero):
                  record_frames: bool = False, n_axial: int = 32, n_circ: int = 20,
                  mesh: SurfaceMesh | None = None, n_gauss: int = 16,
                  wake_potential: str = "doublet", wings: bool = True,
-                 wake_theta: float | None = None, wake_far: bool = True):
+                 wake_theta: float | None = None, wake_far: bool = True,
+                 wake_fade: float | None = None):
         super().__init__(nc, ns, options, half_model, record_frames)
         self.n_axial = require_int_range("n_axial", n_axial, 4, 400)
         self.n_circ = require_int_range("n_circ", n_circ, 4, 400)
@@ -877,6 +1079,8 @@ class CoupledUVLMBody(UVLMAero):
         self.wake_potential = wake_potential
         self.wake_theta = _theta("wake_theta", wake_theta)
         self.wake_far = bool(wake_far)
+        self.wake_fade = (None if wake_fade is None else
+                          require_range("wake_fade", wake_fade, 0.0, 100.0, lo_open=True))
         self.wings = bool(wings)
         self.panel_body: PanelBody | None = None
         self.coupling: BodyCoupling | None = None
@@ -901,7 +1105,8 @@ class CoupledUVLMBody(UVLMAero):
         offset = float(np.median(self.panel_body.mesh.diameters))
         self.coupling = BodyCoupling(self.panel_body, self.options.rho, self.n_gauss,
                                      float(np.max(pf.y) - np.min(pf.y)), offset,
-                                     self.wake_potential, self.wake_theta, self.wake_far)
+                                     self.wake_potential, self.wake_theta, self.wake_far,
+                                     self.wake_fade)
         return _CoupledSolver(self.lattices, self.options, self.half_model, self.coupling)
 
     def _body_pose(self, q: np.ndarray, v: np.ndarray):
