@@ -762,17 +762,15 @@ class BodyCoupling:
                  push_offset: float, wake_potential: str = "doublet",
                  wake_theta: float | None = None, wake_far: bool = True,
                  wake_fade: float | None = None):
+        # the options come checked from CoupledUVLMBody, the one place a user sets them
         self.body = body
         self.state = body.unsteady(rho=rho)
-        self.n_gauss = require_int_range("n_gauss", n_gauss, 2, 200)
+        self.n_gauss = n_gauss
         self.length = float(length)
         self.push_offset = float(push_offset)
         self.core_sq = 0.0
-        if wake_potential not in WAKE_POTENTIALS:
-            raise ParameterError(f"wake_potential: {wake_potential!r}; allowed: "
-                                 f"{', '.join(WAKE_POTENTIALS)}")
         self.wake_potential = wake_potential
-        self.wake_theta = _theta("wake_theta", wake_theta)
+        self.wake_theta = wake_theta
         self.wake_far = bool(wake_far)
         self.fade = None if wake_fade is None else RingFade(body.mesh, wake_fade)
         self.n_faded = 0  # wake rings (and images) seen with weight < 1, summed over levels

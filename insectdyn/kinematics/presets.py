@@ -41,12 +41,22 @@ def _read(path: str | Path | None) -> dict[str, Any]:
         raise ParameterError(f"kinematics preset file {p}: invalid TOML ({exc})") from None
 
 
+def _sections(doc: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The named preset sections of a parsed file (tables without a ``value`` column: the
+    default preset's columns are tables with one)."""
+    return {k: v for k, v in doc.items() if isinstance(v, dict) and "value" not in v}
+
+
 def preset_names(path: str | Path | None = None) -> list[str]:
     """The presets of the file: ``"default"`` (the sourced columns) and its sections, e.g.
     ``"calibrated-qs"``."""
-    doc = _read(path)
-    return [DEFAULT_PRESET] + [k for k, v in doc.items()
-                               if isinstance(v, dict) and "value" not in v]
+    return [DEFAULT_PRESET, *_sections(_read(path))]
+
+
+def preset_section(name: str, path: str | Path | None = None) -> dict[str, Any] | None:
+    """The section ``name`` of the preset file as written (columns, fit residual, flags), or
+    None if the file has none."""
+    return _sections(_read(path)).get(name)
 
 
 def _load_table(preset: str = DEFAULT_PRESET, path: str | Path | None = None,

@@ -27,7 +27,6 @@ from __future__ import annotations
 import csv
 import json
 import sys
-import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -36,10 +35,14 @@ import numpy as np
 
 from insectdyn.aero import model_class
 from insectdyn.errors import ConvergenceError
-from insectdyn.flight.calibrate import default_preset_path
 from insectdyn.flight.results import TrimResult
 from insectdyn.flight.sensitivity import DEFAULT_INPUTS, UNITS, trim_sensitivity
-from insectdyn.kinematics.presets import preset_columns, preset_ranges, preset_speeds
+from insectdyn.kinematics.presets import (
+    preset_columns,
+    preset_ranges,
+    preset_section,
+    preset_speeds,
+)
 from insectdyn.model.urdf import InsectModel
 from insectdyn.study.progress import StudyProgress
 from insectdyn.study.report import (
@@ -53,7 +56,7 @@ from insectdyn.study.report import (
     task_status,
 )
 from insectdyn.study.store import MANIFEST, TaskStore, study_manifest, write_atomic
-from insectdyn.study.tasks import StudyTask
+from insectdyn.study.tasks import StudyTask, calibrated_preset
 
 SENSITIVITY_AERO = "qs"
 """The model whose trim sensitivity the study reports: the CasADi path (exact G_z, cheap)."""
@@ -243,15 +246,10 @@ def write_sensitivity_csv(units: Sequence[dict[str, Any]], path: Path) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-def calibrated_section(wing: str) -> dict[str, Any] | None:
-    """The ``[calibrated-<wing>]`` section of the package's preset file, or ``None``."""
-    doc = tomllib.loads(default_preset_path().read_text())
-    section = doc.get(f"calibrated-{wing}")
-    return section if isinstance(section, dict) and "value" not in section else None
-
-
-def _wing(aero: str) -> str:
-    return aero.split("+")[0]
+def calibrated_section(aero: str) -> dict[str, Any] | None:
+    """The calibrated preset section of ``aero``'s wings in the package's preset file
+    (:func:`~insectdyn.study.tasks.calibrated_preset`), or ``None``."""
+    return preset_section(calibrated_preset(aero))
 
 
 def cheap_calibrated(aeros: Sequence[str]) -> list[str]:
@@ -259,7 +257,7 @@ def cheap_calibrated(aeros: Sequence[str]) -> list[str]:
     those whose wings have a ``calibrated-<wing>`` section and that have a CasADi form (a trim
     in seconds); the others (the UVLM) are opt-in through ``--preset calibrated``."""
     return [a for a in aeros if model_class(a).has_casadi_form
-            and calibrated_section(_wing(a)) is not None]
+            and calibrated_section(a) is not None]
 
 
 def _stored(model: InsectModel, folder: Path, tasks: Sequence[StudyTask]
@@ -448,7 +446,7 @@ def inputs_sections(model: InsectModel, out: Path, aeros: Sequence[str],
         if not set(pair) & set(aeros):
             continue
         for a in pair:
-            if a in runs or calibrated_section(_wing(a)) is None:
+            if a in runs or calibrated_section(a) is None:
                 continue
             if a not in aeros:
                 runs[a] = "not run (not in --aero)"

@@ -43,7 +43,7 @@ from insectdyn.study.frames import snapshot_frame
 from insectdyn.study.progress import StudyProgress
 from insectdyn.study.report import has_body, task_status
 from insectdyn.study.store import TaskStore, study_manifest, write_atomic
-from insectdyn.study.tasks import StudyTask
+from insectdyn.study.tasks import StudyTask, calibrated_preset
 from insectdyn.viz.figures import (
     PAPER_TABLE1,
     eigenvalue_map,
@@ -95,7 +95,7 @@ def study_tasks(aero: str, speeds: Sequence[float], quick: bool = False,
     steps, options = resolution(aero, quick, n_steps)
     name = "quick" if quick else "default"
     if preset == "calibrated":
-        preset = f"calibrated-{aero.split('+')[0]}"
+        preset = calibrated_preset(aero)
     lateral = None if dof is None else dof == 6
     return [StudyTask(aero, float(s), steps, options, name, preset, lateral) for s in speeds]
 

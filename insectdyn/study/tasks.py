@@ -97,6 +97,13 @@ def lateral_by_default(aero: str) -> bool:
     return model_class(aero).has_casadi_form
 
 
+def calibrated_preset(aero: str) -> str:
+    """The calibrated preset of a model: its wings' (``calibrated-qs`` for ``qs`` and
+    ``qs+body``), so that a with-body model starts from its wings' fit and the body's effect is
+    a prediction."""
+    return f"calibrated-{aero.split('+')[0]}"
+
+
 def run_task(model: InsectModel, task: StudyTask,
              progress: Progress = no_progress) -> dict[str, Any]:
     """Trim, cycle-averaged stability and Floquet analysis of one task.

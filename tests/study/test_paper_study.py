@@ -27,7 +27,7 @@ from insectdyn.kinematics.presets import preset_ranges
 from insectdyn.study import inputs_report
 from insectdyn.study.inputs_report import CALIBRATED_TITLE, SENSITIVITY_TITLE
 from insectdyn.study.report import AVERAGED, MISSING, mode_shifts, task_status
-from insectdyn.study.tasks import StudyTask
+from insectdyn.study.tasks import StudyTask, calibrated_preset
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -218,7 +218,7 @@ def test_quick_study_rerun_reuses_the_stored_units(quick_study):
 
 
 def test_calibrated_table_without_a_section_says_so(monkeypatch):
-    monkeypatch.setattr(inputs_report, "calibrated_section", lambda wing: None)
+    monkeypatch.setattr(inputs_report, "calibrated_section", lambda aero: None)
     p = inputs_report.calibrated_comparison(("uvlm", "uvlm+body"), {}, {}, [1.0])
     assert p["section"] is None and "no `calibrated-uvlm` section" in p["note"]
     md = inputs_report.calibrated_markdown({"uvlm / uvlm+body": p})
@@ -234,7 +234,8 @@ def test_a_calibrated_uvlm_section_is_picked_up_opt_in(monkeypatch, tmp_path, ha
 
     section = inputs_report.calibrated_section("qs")
     monkeypatch.setattr(inputs_report, "calibrated_section",
-                        lambda wing: section if wing in ("qs", "uvlm") else None)
+                        lambda aero: section if calibrated_preset(aero) in (
+                            "calibrated-qs", "calibrated-uvlm") else None)
     assert inputs_report.cheap_calibrated(["qs", "qs+body", "uvlm", "uvlm+body"]) == [
         "qs", "qs+body"]
     tasks = study_tasks("uvlm", [1.0, 2.0], quick=True, preset="calibrated")
