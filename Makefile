@@ -13,7 +13,7 @@ $(BIN)/insectdyn: pyproject.toml
 	touch $@
 
 reproduce: $(BIN)/insectdyn
-	$(BIN)/insectdyn reproduce --out $(OUT)
+	$(BIN)/insectdyn reproduce --workers auto --out $(OUT)
 
 test: $(BIN)/insectdyn
 	$(BIN)/python -m pytest

@@ -77,7 +77,7 @@ jump in time that ∂Φ/∂t (eq. 11) turns into pressure spikes.  Measured in t
 (docs/validation/panel.md sec. 5) the line integral made the body's wingbeat-mean loads
 scatter by the weight's order, hence the default.
 
-Wake rings at the body (``wake_fade``, opt-in; docs/validation/panel.md sec. 5, item 6).  The
+Wake rings at the body (``wake_fade``, on by default; docs/validation/panel.md sec. 5, item 6).  The
 push-out keeps the wake's vertices outside the body, not its rings: a ring up to a body radius
 long (more at coarse time steps) can span the abdomen with its vertices outside, and its sheet
 then passes body collocation points, where its potential jumps by Γ.  Φ_wake at such a point
@@ -92,17 +92,21 @@ weight (:class:`RingFade`) that is 0 while its sheet is within 0.1 D of the surf
 median panel diameter) and 1 beyond (0.1 + wake_fade) D, a C¹ ramp between, every part
 continuous in the ring's vertices.  A wake ring's circulation in the wake potential seen by the
 body is multiplied by it; a bound ring's Neumann row i becomes
-``w_i (row i) + (1 - w_i) A_ii Γ_i = 0``, so Γ_i goes to 0 continuously where the hard clip
-(kept: corners or collocation point inside) jumped.  The body's potential, μ, the loads and
-the trims' residual are then continuous (tested), and the joint system is solved as exactly
+``w_i (row i) + (1 - w_i) a_ii Γ_i = 0`` (a_ii ring i's own normal-wash), so Γ_i goes to 0
+continuously where the hard clip (kept: corners or collocation point inside) jumped.  The
+body's potential, μ, the loads and the trims' residual are then continuous (tested), and the
+joint system is solved as exactly
 (its Dirichlet rows with the faded wake vanish to 1e-10, tested).  A faded wake ring still acts
 on the wings and the wake, and the body still convects it; what is dropped is the body's
 response to the wake within about (1.1 + wake_fade) D of its surface, which constant-strength
 panels of size D do not resolve anyway, and the wing root within 1.1 D of the body.  With it
 the averaged trims at 2 m/s converge (quick lattice 2.2e-8 in 11 evaluations, default 3.4e-8
-in 13) and at 3 m/s (quick, 5e-9 in 15), the periodic ones at 2 and 3 m/s (quick).  Off by
-default: it is a modelling choice that moves the trim (default lattice, 2 m/s: f by 0.78 Hz,
-ᾱ by 2.2°; widths 0.25 and 1 agree to 0.01°), and the checks of the unfaded model stand.
+in 13) and at 3 m/s (quick, 5e-9 in 15), the periodic ones at 2 and 3 m/s (quick).  On by
+default (``wake_fade=1.0``): without it the trims stall on the jumps and the hover loads follow
+the push-out offset, so the unfaded model has no trims to report.  It is a modelling choice
+that moves the trim (default lattice, 2 m/s: f by 0.78 Hz, ᾱ by 2.2° against the unfaded
+trim, which carries the spikes; widths 0.25 and 1 agree to 0.01°): the study's uvlm+body
+numbers depend on it, and ``wake_fade=None`` keeps the unfaded model, whose checks stand.
 """
 
 from __future__ import annotations
@@ -583,8 +587,9 @@ def _trilinear(x, y, z, lo, h, vals):
 def _ring_fade(g, lo, h, vals, s0, width, n):
     """Weight (R, S) of each ring of the grid ``g`` (R+1, S+1, 3; body frame) in the wake
     potential seen by the body: with s_lb a lower bound of the signed distance of the ring's
-    two triangles (the smallest at (n+1)(n+2)/2 sample points of each, less the largest edge
-    / n), w = 0 for s_lb <= s0, 1 for s_lb >= s0 + width, and the C¹ ramp 3t² - 2t³ between.
+    four corner triangles (both diagonal splits; the smallest at (n+1)(n+2)/2 sample points of
+    each, less the largest edge or diagonal / n), w = 0 for s_lb <= s0, 1 for s_lb >= s0 +
+    width, and the C¹ ramp 3t² - 2t³ between.
     Every quantity is continuous in the vertices (fixed samples), so w is too."""
     nr, ns = g.shape[0] - 1, g.shape[1] - 1
     n0, n1, n2 = vals.shape
@@ -602,12 +607,15 @@ def _ring_fade(g, lo, h, vals, s0, width, n):
             if off:
                 continue
             edge = 0.0
-            for a, b in ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2)):
+            for a, b in ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3)):
                 d = c[b] - c[a]
                 edge = max(edge, math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2))
             smin = np.inf
-            for t in range(2):
-                p0, p1, p2 = c[0], c[1 + t], c[2 + t]
+            # the four triangles of both diagonals: the weight does not depend on which corner
+            # is first, so a ring and its mirror image (whose corners run the other way round)
+            # get the same weight, and either split of a warped ring is covered
+            for t in range(4):
+                p0, p1, p2 = c[t], c[(t + 1) % 4], c[(t + 2) % 4]
                 for u in range(n + 1):
                     for v in range(n + 1 - u):
                         x = p0 + (u / n) * (p1 - p0) + (v / n) * (p2 - p0)
@@ -943,14 +951,18 @@ class BodyCoupling:
 
     def _fade_rows(self, surfaces, a_ww, a_wb, b_w, clip):
         """Wing rows with the bound rings' :class:`RingFade` weights w: row i becomes
-        w_i (its Neumann row) + (1 - w_i) A_ii Γ_i = 0, so Γ_i goes continuously from the
+        w_i (its Neumann row) + (1 - w_i) a_ii Γ_i = 0 (a_ii ring i's own normal-wash at its
+        collocation point), so Γ_i goes continuously from the
         Neumann solution (w = 1, the ring farther than the band from the body) to 0 (w = 0,
         its sheet within 0.1 D of the surface: clipped), where the hard clip jumps."""
         w = np.concatenate([self.fade.weights(self.to_body(s.rings.reshape(-1, 3)).reshape(
             s.rings.shape)).ravel() for s in surfaces])
         self.bound_weights = w
         self.n_faded_bound += int(np.count_nonzero(w < 1.0))
-        d = np.diag(a_ww).copy()
+        # each ring's own influence on its collocation point, not a_ww's diagonal: in the
+        # half model that one holds the image ring's too, and the faded rows (0 < w < 1) would
+        # then differ from the explicit pair's
+        d = np.concatenate([np.diag(s.own_matrix()) for s in surfaces])
         a_ww = a_ww * w[:, None]
         a_ww[np.diag_indices_from(a_ww)] += (1.0 - w) * d
         return a_ww, a_wb * w[:, None], b_w * w, clip | (w == 0.0)
@@ -1039,22 +1051,23 @@ class CoupledUVLMBody(UVLMAero):
             :data:`WAKE_FAR_RATIO` body radii by its :class:`HarmonicFarField` (exact values
             at a few body points, solid harmonics to degree :data:`WAKE_FAR_DEGREE`); False:
             every body point sees every ring.
-        wake_fade: None (default: off): every wake ring enters the body's wake potential
-            with its circulation and the wing's root panels are clipped by the hard test; a
-            width in median body panel diameters: a wake ring whose sheet comes within
-            0.1 + ``wake_fade`` diameters of the body surface is faded out of the body's wake
-            potential, and a bound ring likewise out of the wing system (:class:`RingFade`;
-            module doc, "Wake rings at the body"), which makes the trims' residual
-            continuous.
+        wake_fade: a width in median body panel diameters (default 1.0): a wake ring whose
+            sheet comes within 0.1 + ``wake_fade`` diameters of the body surface is faded
+            out of the body's wake potential, and a bound ring likewise out of the wing system
+            (:class:`RingFade`; module doc, "Wake rings at the body"), which makes the trims'
+            residual continuous in the kinematics; None: off, every wake ring enters the
+            body's wake potential with its circulation and the wing's root panels are clipped
+            by the hard test (trims stall on the jumps, hover loads follow the push-out
+            offset: docs/validation/panel.md sec. 5, items 5 and 6).
 
     The wrench on joint 1 is the body's (about the body origin, body frame); the wing joints
     carry the wings' as in :class:`UVLMAero`.  ``coupling`` (:class:`BodyCoupling`) holds the
     latest body solution, the residual of the joint solve, the push-out and clip counts.
 
-    Forward flight (2-4 m/s) only for now: in hover the wake stays at the body and the body
-    loads follow the push-out offset (docs/validation/panel.md sec. 5, item 5); with
-    ``wake_fade`` they do not (median body |F| 0.2-0.5 mN for offsets of 1-6 panel diameters,
-    against 131-17 mN without), because the sheet that hugs the body lies within the band.
+    In hover the wake stays at the body; without the fade the body loads follow the push-out
+    offset (docs/validation/panel.md sec. 5, item 5), with it (the default) they do not
+    (median body |F| 0.2-0.5 mN for offsets of 1-6 panel diameters, against 131-17 mN
+    without), because the sheet that hugs the body lies within the band.
     """
 
     name = "uvlm+body"
@@ -1065,7 +1078,7 @@ class CoupledUVLMBody(UVLMAero):
                  mesh: SurfaceMesh | None = None, n_gauss: int = 16,
                  wake_potential: str = "doublet", wings: bool = True,
                  wake_theta: float | None = None, wake_far: bool = True,
-                 wake_fade: float | None = None):
+                 wake_fade: float | None = 1.0):
         super().__init__(nc, ns, options, half_model, record_frames)
         self.n_axial = require_int_range("n_axial", n_axial, 4, 400)
         self.n_circ = require_int_range("n_circ", n_circ, 4, 400)

@@ -30,12 +30,15 @@ from insectdyn.aero.base import AeroModel
 from insectdyn.aero.frame import AeroFrame
 from insectdyn.aero.lattice import Lattice
 from insectdyn.aero.uvlm import UVLMLoads, UVLMOptions, UVLMSolver
-from insectdyn.errors import ParameterError
+from insectdyn.errors import ParameterError, StepRejected
 from insectdyn.model.urdf import SIDES, InsectModel
 from insectdyn.validation import require_int_range
 
 _MIRROR = np.diag([1.0, -1.0, 1.0])
 _PLANE_TOL = 1e-9  # m and rad: how far from the symmetry plane the half model tolerates
+# m: a body farther than this from the start has run away (a wingbeat covers < 0.2 m at the
+# study's speeds; the trial point that met the plane check had gone 1.2e9 m)
+_DIVERGED = 1e3
 
 
 class UVLMAero(AeroModel):
@@ -127,6 +130,11 @@ class UVLMAero(AeroModel):
         return poses
 
     def _check_plane(self, q: np.ndarray) -> None:
+        if not np.all(np.isfinite(q[:7])) or np.max(np.abs(q[:3])) > _DIVERGED:
+            # a trial point of a solver whose free flight ran away: rounding of a huge
+            # position is no symmetry breaking, and the point is a bad one, not bad input
+            raise StepRejected(f"uvlm: the body's free flight diverged (position "
+                               f"{np.max(np.abs(q[:3])):.3g} m)")
         R = pin.Quaternion(q[3:7]).toRotationMatrix()
         off = max(abs(q[1]), abs(R[1, 0]), abs(R[1, 2]), abs(R[0, 1]), abs(R[2, 1]))
         if off > _PLANE_TOL:

@@ -43,6 +43,16 @@ def _default_models() -> list[str]:
     return [a for a in DEFAULT_MODELS if a in available_models()]
 
 
+def _workers(text: str) -> int | str:
+    """``--workers``: a count or ``auto`` (checked by :func:`make_executor`)."""
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: a worker count or auto") from None
+
+
 def add_parser(sub) -> None:
     from insectdyn.aero import available_models, model_class
 
@@ -60,8 +70,8 @@ def add_parser(sub) -> None:
                    help="output folder (default results/); reruns reuse its finished tasks")
     p.add_argument("--aero", nargs="+", default=None,
                    help=f"wing models, one folder each, of {', '.join(names)} (default: "
-                        f"{' '.join(_default_models())}; uvlm+body is opt-in: its trims do "
-                        "not converge yet and its steps cost ~5x the UVLM's)")
+                        f"{' '.join(_default_models())}; uvlm+body is opt-in: its periodic "
+                        "trims converge at few speeds yet, ~10 min a task where they fail)")
     p.add_argument("--quick", action="store_true",
                    help="coarse resolution for trying things (UVLM 2 x 4 panels a wing, fewer "
                         "steps per wingbeat), into OUT/quick/, never mixed with the default")
@@ -69,9 +79,11 @@ def add_parser(sub) -> None:
                    help="flight speeds, m/s")
     p.add_argument("--steps", type=int, default=None,
                    help=f"time steps per wingbeat (default {steps})")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
+    p.add_argument("--workers", type=_workers, default=None, metavar="N|auto",
                    help="run the tasks on a Dask LocalCluster of N single-threaded worker "
-                   "processes (needs: pip install insectdyn[dask])")
+                   "processes (needs: pip install insectdyn[dask]); auto: one per core when "
+                   "Dask is installed and there is more than one core (make reproduce uses "
+                   "it); default, or 0: serially in this process")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run the tasks on an existing Dask cluster, e.g. tcp://host:8786 "
                    "(dask-jobqueue on HPC)")

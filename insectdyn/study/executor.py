@@ -111,17 +111,45 @@ class DaskExecutor:
             self.cluster.close()
 
 
-def make_executor(workers: int | None = None,
+def available_cores() -> int:
+    """Cores this process may run on (its CPU affinity, which a batch system or container
+    limits; ``os.cpu_count()`` where the platform has no affinity)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # macOS, Windows
+        return os.cpu_count() or 1
+
+
+def has_dask() -> bool:
+    """Whether the ``dask`` extra (``distributed``) is installed."""
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def make_executor(workers: int | str | None = None,
                   scheduler: str | None = None) -> SerialExecutor | DaskExecutor:
-    """Serial without ``workers`` and ``scheduler``; otherwise Dask."""
-    if workers is not None and scheduler is not None:
+    """Where the tasks run. ``workers``: an int >= 1 is a Dask ``LocalCluster`` of that many
+    workers, 0 (or ``None``) this process, ``"auto"`` one worker per core
+    (:func:`available_cores`) when Dask is installed and there is more than one core, else this
+    process; ``scheduler``: an existing Dask cluster."""
+    if workers == "auto":
+        if scheduler is not None:
+            workers = None
+        else:
+            cores = available_cores()
+            workers = cores if cores > 1 and has_dask() else 0
+    if workers is not None and not (isinstance(workers, int) and 0 <= workers <= 1024):
+        raise ParameterError(f"--workers: {workers!r} out of allowed range [0, 1024] "
+                             "(or auto)")
+    if workers and scheduler is not None:
         raise ParameterError("--workers and --scheduler: give one (workers are the "
                              "scheduler's own on an existing cluster)")
-    if workers is not None and not (isinstance(workers, int) and 1 <= workers <= 1024):
-        raise ParameterError(f"--workers: {workers!r} out of allowed range [1, 1024]")
-    if workers is None and scheduler is None:
+    if not workers and scheduler is None:
         return SerialExecutor()
-    return DaskExecutor(workers, scheduler)
+    return DaskExecutor(workers or None, scheduler)
 
 
-__all__ = ["DaskExecutor", "SerialExecutor", "make_executor"]
+__all__ = ["DaskExecutor", "SerialExecutor", "available_cores", "has_dask", "make_executor"]

@@ -598,7 +598,14 @@ def _report_markdown(summary: dict[str, Any], members, pairs, t1_md, t2_md, fl_m
               "effect. The body models differ from the paper's by construction: `qs+body` "
               "adds the body's potential-flow loads only (added mass, Munk moment, rotary "
               "terms; no wake–body interaction, no viscous body drag or lift), while the "
-              "paper couples a body panel method to the UVLM wings and wakes (`uvlm+body`).",
+              "paper couples a body panel method to the UVLM wings and wakes (`uvlm+body`). "
+              "In ours the wing hinge lies inside the body (at half the local body radius, "
+              "assumed), so part of each wing's root sweeps through the body: those rings are "
+              "clipped, and rings near the surface faded out (`CoupledUVLMBody(wake_fade=1.0)`, "
+              "a modelling choice without which the trims stall on jumps of the residual). "
+              "The root area lost moves `uvlm+body`'s trim more than the body's own loads do "
+              "(docs/validation/panel.md, sec. 5), so its body effect is mostly a wing-root "
+              "effect, and it depends on that choice.",
               ""]
     lines += ["## Table 1", "", *t1_md[2:], "## Fig. 3", ""]
     for name, path in summary["figures"].items():

@@ -29,6 +29,7 @@ import json
 import math
 import sys
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -55,11 +56,13 @@ from insectdyn.viz.figures import (
 SPEEDS = (0.0, 1.0, 2.0, 3.0, 4.0)
 PAPER_MODELS = ("qs", "qs+body", "uvlm", "uvlm+body")
 DEFAULT_MODELS = ("qs", "qs+body", "uvlm")
-"""What ``insectdyn reproduce`` runs without ``--aero``: the paper's models less ``uvlm+body``,
-whose trims do not converge yet (at ``--quick`` the 2 m/s averaged trim stalls at residual
-0.047 after 80 evaluations) and whose time step costs about 5 times the UVLM's
-(``benchmarks/body_panel.py``); ``--aero uvlm+body`` runs it, and the tables mark its rows."""
-"""The paper's study: each wing model without and with the body (those registered run)."""
+"""What ``insectdyn reproduce`` runs without ``--aero``: the paper's models less ``uvlm+body``
+(``--aero uvlm+body`` runs it; the tables mark its rows when it is not run). With its default
+ring fade its trims converge where the residual is smooth enough, but at the default
+resolution only the 2 m/s periodic orbit was found (converged in 31 evaluations, about 2 min a
+task); at 0, 3 and 4 m/s the periodic solves stalled at residuals 1e-3 to 1e-2 after 130+
+evaluations, about 10 min of CPU a task (docs/validation/panel.md sec. 5): together 15-20 min
+more for a column that is mostly marked."""
 
 QUICK_OPTIONS = {"nc": 2, "ns": 4}
 """``--quick``: the model options a coarse run passes where the model's class takes them (the
@@ -100,6 +103,98 @@ def study_tasks(aero: str, speeds: Sequence[float], quick: bool = False,
     return [StudyTask(aero, float(s), steps, options, name, preset, lateral) for s in speeds]
 
 
+@dataclass
+class _ModelStudy:
+    """One wing model's study in its folder: its tasks, their store, the results so far."""
+
+    aero: str
+    out: Path
+    tasks: list[StudyTask]
+    store: TaskStore
+    results: dict[str, dict[str, Any]]
+
+    @property
+    def todo(self) -> list[StudyTask]:
+        return [t for t in self.tasks if t.key not in self.results]
+
+
+def _open_study(model: InsectModel, out: str | Path, aero: str, speeds: Sequence[float],
+                n_steps: int | None, quick: bool, preset: str,
+                dof: int | None) -> _ModelStudy:
+    """The tasks of one model's study and those already finished in ``out/tasks``."""
+    out = Path(out)
+    tasks = study_tasks(aero, speeds, quick, n_steps, preset, dof)
+    first = tasks[0]
+    store = TaskStore(out, study_manifest(model, aero, first.n_steps, dict(first.options),
+                                          first.resolution), warn=_stderr)
+    results = {t.key: r for t in tasks if (r := store.load(t)) is not None}
+    return _ModelStudy(aero, out, tasks, store, results)
+
+
+def _expected_cost(task: StudyTask) -> tuple[bool, bool, float]:
+    """Sort key, largest first: the models without a CasADi form (simulated wingbeats), with
+    a body, then the faster speeds (more trim iterations). Longest tasks first keeps the
+    workers busy to the end (LPT scheduling)."""
+    cls = model_class(task.aero)
+    return (not cls.has_casadi_form, has_body(task.aero), task.speed)
+
+
+def _compute(model: InsectModel, studies: Sequence[_ModelStudy],
+             executor: SerialExecutor | DaskExecutor | None, progress: bool,
+             desc: str) -> None:
+    """Every unfinished task of ``studies`` in one batch on ``executor`` (default: serially
+    here), longest first, each stored in its model's folder as it finishes; ``run.json`` of
+    each folder counts its reused and computed tasks."""
+    owner = {(s.aero, t.key): s for s in studies for t in s.todo}
+    todo = sorted((t for s in studies for t in s.todo), key=_expected_cost, reverse=True)
+    total = sum(len(s.tasks) for s in studies)
+    counts = {s.aero: (len(s.tasks), len(s.todo)) for s in studies}
+    bar = StudyProgress(total, total - len(todo), desc, enabled=progress)
+    try:
+        for task, result in (executor or SerialExecutor()).run(model, todo, bar.stage):
+            study = owner[(task.aero, task.key)]
+            study.results[task.key] = study.store.save(task, result)
+            bar.done(task.key)
+    finally:
+        bar.close()
+    for s in studies:
+        n, computed = counts[s.aero]
+        write_atomic(s.out / "run.json",
+                     json.dumps({"tasks": n, "reused": n - computed, "computed": computed}))
+
+
+def _finish_study(model: InsectModel, study: _ModelStudy) -> dict[str, Any]:
+    """Report of one model's finished study (its tables, figures, ``results.json``)."""
+    out = study.out
+    ordered = [study.results[t.key] for t in study.tasks]
+    summary = write_report(ordered, out, study.aero)
+    summary["figures"].update(wingbeat_figures(model, ordered, out, study.tasks))
+    # names relative to the folder: a moved or copied results folder stays the same study
+    summary["figures"] = {k: Path(v).relative_to(out).as_posix()
+                          for k, v in summary["figures"].items()}
+    summary["resolution"] = study.store.manifest["resolution"]
+    write_atomic(out / "results.json", json.dumps(summary, indent=1, default=str))
+    return {**summary, "run": json.loads((out / "run.json").read_text())}
+
+
+def run_studies(model: InsectModel, out: str | Path, aeros: Sequence[str],
+                speeds: Sequence[float] = SPEEDS, n_steps: int | None = None,
+                progress: bool = True,
+                executor: SerialExecutor | DaskExecutor | None = None,
+                quick: bool = False, preset: str = "default",
+                dof: int | None = None) -> dict[str, dict[str, Any]]:
+    """Run (or resume) the study of every model of ``aeros``, each into ``out/<aero>/`` with
+    its own report (:func:`run_study`), all their tasks in one batch on ``executor`` so that
+    the workers stay busy across models; returns {aero: summary}."""
+    if not aeros:
+        return {}
+    studies = [_open_study(model, Path(out) / aero, aero, speeds, n_steps, quick, preset, dof)
+               for aero in aeros]
+    which = ", ".join(aeros) + ("" if preset == "default" else f"; {preset}")
+    _compute(model, studies, executor, progress, f"study ({which})")
+    return {s.aero: _finish_study(model, s) for s in studies}
+
+
 def run_study(model: InsectModel, out: str | Path, aero: str = "qs",
               speeds: Sequence[float] = SPEEDS, n_steps: int | None = None,
               progress: bool = True, executor: SerialExecutor | DaskExecutor | None = None,
@@ -113,31 +208,9 @@ def run_study(model: InsectModel, out: str | Path, aero: str = "qs",
     which a resumed run reproduces exactly). ``quick``: the coarse resolution of
     :func:`resolution` (its own task keys and manifest); ``preset``: the kinematics preset of
     every task (:class:`StudyTask`); ``dof``: with the lateral analysis (:func:`study_tasks`)."""
-    out = Path(out)
-    tasks = study_tasks(aero, speeds, quick, n_steps, preset, dof)
-    first = tasks[0]
-    store = TaskStore(out, study_manifest(model, aero, first.n_steps, dict(first.options),
-                                          first.resolution), warn=_stderr)
-    results = {t.key: r for t in tasks if (r := store.load(t)) is not None}
-    todo = [t for t in tasks if t.key not in results]
-    bar = StudyProgress(len(tasks), len(results), f"study ({aero})", enabled=progress)
-    try:
-        for task, result in (executor or SerialExecutor()).run(model, todo, bar.stage):
-            results[task.key] = store.save(task, result)
-            bar.done(task.key)
-    finally:
-        bar.close()
-    run = {"tasks": len(tasks), "reused": len(tasks) - len(todo), "computed": len(todo)}
-    write_atomic(out / "run.json", json.dumps(run))
-    ordered = [results[t.key] for t in tasks]
-    summary = write_report(ordered, out, aero)
-    summary["figures"].update(wingbeat_figures(model, ordered, out, tasks))
-    # names relative to the folder: a moved or copied results folder stays the same study
-    summary["figures"] = {k: Path(v).relative_to(out).as_posix()
-                          for k, v in summary["figures"].items()}
-    summary["resolution"] = store.manifest["resolution"]
-    write_atomic(out / "results.json", json.dumps(summary, indent=1, default=str))
-    return {**summary, "run": run}
+    study = _open_study(model, out, aero, speeds, n_steps, quick, preset, dof)
+    _compute(model, [study], executor, progress, f"study ({aero})")
+    return _finish_study(model, study)
 
 
 def run_paper_study(model: InsectModel, out: str | Path,
@@ -172,18 +245,14 @@ def run_paper_study(model: InsectModel, out: str | Path,
     out = Path(out) / "quick" if quick else Path(out)
     if preset != "default":
         out = out / preset
-    summaries = {}
-    for aero in aeros:
-        summaries[aero] = run_study(model, out / aero, aero=aero, speeds=speeds,
-                                    n_steps=n_steps, progress=progress, executor=executor,
-                                    quick=quick, preset=preset, dof=dof)
+    summaries = run_studies(model, out, aeros, speeds, n_steps, progress, executor, quick,
+                            preset, dof)
     tasks = {aero: study_tasks(aero, speeds, quick, n_steps, preset, dof) for aero in aeros}
     sections, numbers = {}, {}
     if inputs:  # the sensitivity table; the calibrated preset beside the default
-        calibrated = {a: run_study(model, out / "calibrated" / a, aero=a, speeds=speeds,
-                                   n_steps=n_steps, progress=progress, executor=executor,
-                                   quick=quick, preset="calibrated", dof=dof)
-                      for a in (cheap_calibrated(aeros) if preset == "default" else [])}
+        calibrated = run_studies(model, out / "calibrated",
+                                 cheap_calibrated(aeros) if preset == "default" else [],
+                                 speeds, n_steps, progress, executor, quick, "calibrated", dof)
         others = {a: study_tasks(a, speeds, quick, n_steps, "calibrated", dof)
                   for a in aeros if a not in calibrated}
         sections, numbers = inputs_sections(model, out, aeros, summaries, tasks, speeds,

@@ -60,8 +60,10 @@ def coarse(**kw) -> CoupledUVLMBody:
 
 @pytest.fixture(scope="module")
 def marched(hawkmoth, kin):
-    """A coupled half model after 14 steps (wake shed, dorsal reversal passed)."""
-    aero = coarse().bind(hawkmoth)
+    """A coupled half model after 14 steps (wake shed, dorsal reversal passed); without the
+    ring fade, so that the identities below hold with every ring at full strength (the faded
+    model's: test_no_penetration_with_the_faded_wake)."""
+    aero = coarse(wake_fade=None).bind(hawkmoth)
     w = march(hawkmoth, kin, aero, 14)
     return aero, w
 
@@ -173,11 +175,13 @@ def test_no_penetration_joint_solve(hawkmoth, marched):
     assert c.residual < 1e-10
 
 
-def test_half_model_equals_explicit_pair(hawkmoth, kin):
+@pytest.mark.parametrize("fade", [1.0, None])
+def test_half_model_equals_explicit_pair(hawkmoth, kin, fade):
     """Half model (left wing + mirror image, whole body) against the explicit pair: all joint
-    wrenches and the body pressure over 14 steps, to 1e-8 relative."""
-    half = coarse().bind(hawkmoth)
-    pair = coarse(half_model=False).bind(hawkmoth)
+    wrenches and the body pressure over 14 steps, to 1e-8 relative; with the ring fade (the
+    default) and without."""
+    half = coarse(wake_fade=fade).bind(hawkmoth)
+    pair = coarse(half_model=False, wake_fade=fade).bind(hawkmoth)
     wh = march(hawkmoth, kin, half, 14)
     wp = march(hawkmoth, kin, pair, 14)
     fs, ms = np.abs(wp[:, :, :3]).max(), np.abs(wp[:, :, 3:]).max()
@@ -190,7 +194,7 @@ def test_half_model_equals_explicit_pair(hawkmoth, kin):
 def test_line_integral_model_solves_its_joint_system(hawkmoth, kin):
     """With wake_potential="line" (eq. 10) the joint system is solved as exactly: the body
     rows recomputed with the line integral vanish to 1e-10 relative."""
-    aero = coarse(wake_potential="line").bind(hawkmoth)
+    aero = coarse(wake_potential="line", wake_fade=None).bind(hawkmoth)
     march(hawkmoth, kin, aero, 14)
     c, sol = aero.coupling, aero.solver
     S, xc, phi = _body_rows_without_wakes(aero)
@@ -244,7 +248,9 @@ def test_body_raises_the_wings_mean_force(hawkmoth, kin):
     mesh = body_of_revolution(geo.x_com_from_nose - geo.body_shape.x, 0.3 * geo.body_shape.r,
                               12, 8)
     f_off = _mean_wing_force(hawkmoth, kin, UVLMAero(nc=4, ns=4).bind(hawkmoth), 1)
-    on = CoupledUVLMBody(nc=4, ns=4, mesh=mesh).bind(hawkmoth)
+    # no ring fade: it would take root rings near the body out, and the wing area must be
+    # the same with and without the body for this argument
+    on = CoupledUVLMBody(nc=4, ns=4, mesh=mesh, wake_fade=None).bind(hawkmoth)
     f_on = _mean_wing_force(hawkmoth, kin, on, 1)
     assert on.coupling.n_clipped == 0
     assert np.linalg.norm(f_on) > 1.002 * np.linalg.norm(f_off)
@@ -428,7 +434,7 @@ def test_no_penetration_with_the_far_wake(hawkmoth):
     1.8e-7)."""
     speed = 4.0
     kin4 = trim(hawkmoth, speed, aero="qs").kinematics
-    aero = CoupledUVLMBody(nc=4, ns=4, n_axial=24, n_circ=16).bind(hawkmoth)
+    aero = CoupledUVLMBody(nc=4, ns=4, n_axial=24, n_circ=16, wake_fade=None).bind(hawkmoth)
     march(hawkmoth, kin4, aero, 30, speed=speed)
     c, sol = aero.coupling, aero.solver
     far = c._far[True]
@@ -496,7 +502,8 @@ def test_no_penetration_with_the_faded_wake(hawkmoth, kin):
     weights the model used, in its order) vanish to 1e-10 of |Sσ| after 14 steps in which
     rings were faded; the ring and its image get the same weight (the half system's
     symmetry), else this would fail at ~5e-4 (measured with an asymmetric table)."""
-    aero = coarse(wake_fade=1.0).bind(hawkmoth)
+    aero = coarse().bind(hawkmoth)  # the default: wake_fade=1.0
+    assert aero.wake_fade == 1.0
     march(hawkmoth, kin, aero, 14)
     c, sol = aero.coupling, aero.solver
     assert c.n_faded > 0 and any(np.any(w < 1.0) for w in c.weights)
@@ -533,6 +540,6 @@ def test_quick_trim_converges_with_the_faded_wake(hawkmoth):
     2.8e-3 (panel.md sec. 5)."""
     from insectdyn.flight.trim import trim as trim_  # noqa: PLC0415
 
-    aero = CoupledUVLMBody(nc=2, ns=4, wake_fade=1.0).bind(hawkmoth)
+    aero = CoupledUVLMBody(nc=2, ns=4).bind(hawkmoth)  # wake_fade=1.0, the default
     tr = trim_(hawkmoth, 2.0, aero=aero, method="averaged", n_steps=16)
     assert tr.converged and tr.residual <= 1e-7

@@ -52,6 +52,22 @@ def test_half_model_refuses_lateral_motion(hawkmoth, qs_trim):
         simulate(hawkmoth, qs_trim.kinematics, aero="uvlm", x0=x0, steps_per_cycle=40)
 
 
+def test_half_model_takes_a_runaway_flight_for_a_rejected_step(hawkmoth):
+    """A solver's trial point whose free flight ran away (seen: 1.2e9 m) is a rejected step
+    (the solvers back off), not bad input: the plane check must not call its rounding a
+    symmetry breaking."""
+    from insectdyn.errors import StepRejected
+
+    aero = UVLMAero(nc=2, ns=4).bind(hawkmoth)
+    q = np.r_[1.2e9, 1e-6, 0.0, 0.0, 0.0, 0.0, 1.0]
+    with pytest.raises(StepRejected, match="diverged"):
+        aero._check_plane(q)
+    with pytest.raises(StepRejected, match="diverged"):
+        aero._check_plane(np.r_[np.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    with pytest.raises(ParameterError, match="symmetry plane"):  # a real lateral offset
+        aero._check_plane(np.r_[0.1, 1e-6, 0.0, 0.0, 0.0, 0.0, 1.0])
+
+
 def test_numeric_trim_reproduces_casadi_trim(hawkmoth, qs_trim):
     """Independent solver: the simulated-wingbeat Newton on the QS model lands on the CasADi
     root (same equations, different integrator and derivatives)."""

@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from insectdyn.cli import main
+from insectdyn.errors import ParameterError
 from insectdyn.study.tasks import StudyTask, run_task
 
 from .conftest import SPEEDS
@@ -56,3 +57,33 @@ def test_workers_without_dask_say_how_to_install(monkeypatch, capsys):
                  "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pip install insectdyn[dask]" in err[0]
+
+
+def test_workers_auto_is_one_per_core_with_dask_else_serial(monkeypatch):
+    """``--workers auto`` (make reproduce): a LocalCluster of one worker per core where Dask is
+    installed and there is more than one core; this process otherwise (no cluster started
+    here: the constructor is replaced)."""
+    from insectdyn.study import executor as ex
+
+    made = []
+    monkeypatch.setattr(ex, "DaskExecutor", lambda w, s: made.append((w, s)) or "dask")
+    monkeypatch.setattr(ex, "available_cores", lambda: 2)
+    monkeypatch.setattr(ex, "has_dask", lambda: True)
+    assert ex.make_executor("auto") == "dask" and made == [(2, None)]
+    monkeypatch.setattr(ex, "has_dask", lambda: False)
+    assert isinstance(ex.make_executor("auto"), ex.SerialExecutor)
+    monkeypatch.setattr(ex, "has_dask", lambda: True)
+    monkeypatch.setattr(ex, "available_cores", lambda: 1)
+    assert isinstance(ex.make_executor("auto"), ex.SerialExecutor)
+    assert isinstance(ex.make_executor(0), ex.SerialExecutor)
+    assert ex.make_executor("auto", "tcp://host:8786") == "dask"
+    assert made[-1] == (None, "tcp://host:8786")
+    with pytest.raises(ParameterError, match="workers"):
+        ex.make_executor(-1)
+
+
+def test_cli_workers_takes_a_count_or_auto(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "--workers", "many"])
+    assert exc.value.code == 2
+    assert "a worker count or auto" in capsys.readouterr().err
