@@ -21,6 +21,9 @@ from insectdyn.study.tasks import StudyTask, run_task
 
 Stage = Callable[[str, str], None]
 """Receives (task key, stage) while a task runs."""
+Work = Callable[..., dict[str, Any]]
+"""What a unit computes: ``work(model, task, progress=...)`` (default :func:`run_task`); on Dask
+a module-level function (or a ``functools.partial`` of one), so that it pickles."""
 
 STAGE_TOPIC = "insectdyn-stage"
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
@@ -29,16 +32,16 @@ WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
 class SerialExecutor:
     """Tasks one after the other in this process."""
 
-    def run(self, model: InsectModel, tasks: Sequence[StudyTask],
-            stage: Stage) -> Iterator[tuple[StudyTask, dict[str, Any]]]:
+    def run(self, model: InsectModel, tasks: Sequence[StudyTask], stage: Stage,
+            work: Work = run_task) -> Iterator[tuple[StudyTask, dict[str, Any]]]:
         for task in tasks:
-            yield task, run_task(model, task, progress=lambda s, k=task.key: stage(k, s))
+            yield task, work(model, task, progress=lambda s, k=task.key: stage(k, s))
 
     def close(self) -> None:
         pass
 
 
-def _run_on_worker(model: InsectModel, task: StudyTask) -> dict[str, Any]:
+def _run_on_worker(model: InsectModel, task: StudyTask, work: Work) -> dict[str, Any]:
     """A task on a Dask worker; its stages go to the client as worker events."""
     from distributed import get_worker
 
@@ -46,7 +49,7 @@ def _run_on_worker(model: InsectModel, task: StudyTask) -> dict[str, Any]:
     if numba is not None and os.environ.get("NUMBA_NUM_THREADS") == "1":
         numba.set_num_threads(1)  # imported before the plugin set the variable; per thread
     worker = get_worker()
-    return run_task(model, task, progress=lambda s: worker.log_event(
+    return work(model, task, progress=lambda s: worker.log_event(
         STAGE_TOPIC, {"key": task.key, "stage": s}))
 
 
@@ -86,8 +89,8 @@ class DaskExecutor:
                                         env=dict(WORKER_ENV), dashboard_address=None)
             self.client = Client(self.cluster)
 
-    def run(self, model: InsectModel, tasks: Sequence[StudyTask],
-            stage: Stage) -> Iterator[tuple[StudyTask, dict[str, Any]]]:
+    def run(self, model: InsectModel, tasks: Sequence[StudyTask], stage: Stage,
+            work: Work = run_task) -> Iterator[tuple[StudyTask, dict[str, Any]]]:
         from distributed import as_completed
 
         if not tasks:
@@ -95,7 +98,7 @@ class DaskExecutor:
         self.client.subscribe_topic(STAGE_TOPIC,
                                     lambda event: stage(event[1]["key"], event[1]["stage"]))
         shared = self.client.scatter(model, broadcast=True)  # sent once, not per task
-        futures = {self.client.submit(_run_on_worker, shared, task, pure=False): task
+        futures = {self.client.submit(_run_on_worker, shared, task, work, pure=False): task
                    for task in tasks}
         try:
             for fut in as_completed(futures):

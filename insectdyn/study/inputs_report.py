@@ -28,6 +28,7 @@ import csv
 import json
 import sys
 from collections.abc import Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +45,7 @@ from insectdyn.kinematics.presets import (
     preset_speeds,
 )
 from insectdyn.model.urdf import InsectModel
+from insectdyn.study.executor import DaskExecutor, SerialExecutor
 from insectdyn.study.progress import StudyProgress
 from insectdyn.study.report import (
     MISSING,
@@ -108,13 +110,22 @@ def _periodic(result: dict[str, Any] | None) -> bool:
                 and "periodic_trim_failed" not in result)
 
 
+def _sensitivity_work(model: InsectModel, task: StudyTask, trims: Mapping[str, dict[str, Any]],
+                      progress=None) -> dict[str, Any]:
+    """One sensitivity unit as an executor's work (module level: it pickles for Dask)."""
+    if progress is not None:
+        progress("implicit derivatives")
+    return sensitivity_unit(model, task, trims[task.key])
+
+
 def run_sensitivity(model: InsectModel, folder: Path, tasks: Sequence[StudyTask],
-                    results: Sequence[dict[str, Any]], progress: bool = True
+                    results: Sequence[dict[str, Any]], progress: bool = True,
+                    executor: SerialExecutor | DaskExecutor | None = None,
                     ) -> list[dict[str, Any]]:
     """The sensitivity unit of each task of one model's study (folder ``folder``, results as
     stored) with a converged periodic trim, read from ``folder/sensitivity`` where a run
-    stored it, else computed and stored at once; a task without one gets a unit naming why
-    (not stored: nothing was computed)."""
+    stored it, else computed on ``executor`` (default: here) and stored at once; a task
+    without one gets a unit naming why (not stored: nothing was computed)."""
     store = TaskStore(folder / "sensitivity", sensitivity_manifest(model, tasks[0]),
                       warn=_stderr)
     units: dict[str, dict[str, Any]] = {}
@@ -130,10 +141,11 @@ def run_sensitivity(model: InsectModel, folder: Path, tasks: Sequence[StudyTask]
             todo.append((task, result))
     n = sum(_periodic(r) for r in results)
     bar = StudyProgress(n, n - len(todo), f"sensitivity ({tasks[0].aero})", enabled=progress)
+    work = partial(_sensitivity_work, trims={t.key: r["trim"] for t, r in todo})
     try:
-        for task, result in todo:
-            bar.stage(task.key, "implicit derivatives")
-            units[task.key] = store.save(task, sensitivity_unit(model, task, result["trim"]))
+        for task, unit in (executor or SerialExecutor()).run(model, [t for t, _ in todo],
+                                                              bar.stage, work):
+            units[task.key] = store.save(task, unit)
             bar.done(task.key)
     finally:
         bar.close()
@@ -411,6 +423,7 @@ def inputs_sections(model: InsectModel, out: Path, aeros: Sequence[str],
                     calibrated: Mapping[str, dict[str, Any]] | None = None,
                     calibrated_tasks: Mapping[str, Sequence[StudyTask]] | None = None,
                     preset: str = "default", progress: bool = True,
+                    executor: SerialExecutor | DaskExecutor | None = None,
                     ) -> tuple[dict[str, str], dict[str, Any]]:
     """The two sections as ({title: Markdown}, {key: numbers for results.json}); runs the
     sensitivity units (:func:`run_sensitivity`) and writes their CSV into ``out``.
@@ -424,7 +437,7 @@ def inputs_sections(model: InsectModel, out: Path, aeros: Sequence[str],
     aero = SENSITIVITY_AERO
     if aero in summaries:
         units = run_sensitivity(model, out / aero, tasks[aero], summaries[aero]["tasks"],
-                                progress)
+                                progress, executor)
         write_sensitivity_csv(units, out / f"sensitivity_{aero}.csv")
         sections[SENSITIVITY_TITLE] = sensitivity_markdown(units, tasks[aero][0].preset)
         numbers["sensitivity"] = {"aero": aero, "preset": tasks[aero][0].preset,

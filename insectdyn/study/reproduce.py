@@ -145,20 +145,19 @@ def _compute(model: InsectModel, studies: Sequence[_ModelStudy],
     """Every unfinished task of ``studies`` in one batch on ``executor`` (default: serially
     here), longest first, each stored in its model's folder as it finishes; ``run.json`` of
     each folder counts its reused and computed tasks."""
-    owner = {(s.aero, t.key): s for s in studies for t in s.todo}
-    todo = sorted((t for s in studies for t in s.todo), key=_expected_cost, reverse=True)
+    owner = {t: s for s in studies for t in s.todo}  # a task is hashable, equal by value
+    todo = sorted(owner, key=_expected_cost, reverse=True)
     total = sum(len(s.tasks) for s in studies)
-    counts = {s.aero: (len(s.tasks), len(s.todo)) for s in studies}
+    counts = [(len(s.tasks), len(s.todo)) for s in studies]
     bar = StudyProgress(total, total - len(todo), desc, enabled=progress)
     try:
         for task, result in (executor or SerialExecutor()).run(model, todo, bar.stage):
-            study = owner[(task.aero, task.key)]
+            study = owner[task]
             study.results[task.key] = study.store.save(task, result)
             bar.done(task.key)
     finally:
         bar.close()
-    for s in studies:
-        n, computed = counts[s.aero]
+    for s, (n, computed) in zip(studies, counts, strict=True):
         write_atomic(s.out / "run.json",
                      json.dumps({"tasks": n, "reused": n - computed, "computed": computed}))
 
@@ -175,24 +174,6 @@ def _finish_study(model: InsectModel, study: _ModelStudy) -> dict[str, Any]:
     summary["resolution"] = study.store.manifest["resolution"]
     write_atomic(out / "results.json", json.dumps(summary, indent=1, default=str))
     return {**summary, "run": json.loads((out / "run.json").read_text())}
-
-
-def run_studies(model: InsectModel, out: str | Path, aeros: Sequence[str],
-                speeds: Sequence[float] = SPEEDS, n_steps: int | None = None,
-                progress: bool = True,
-                executor: SerialExecutor | DaskExecutor | None = None,
-                quick: bool = False, preset: str = "default",
-                dof: int | None = None) -> dict[str, dict[str, Any]]:
-    """Run (or resume) the study of every model of ``aeros``, each into ``out/<aero>/`` with
-    its own report (:func:`run_study`), all their tasks in one batch on ``executor`` so that
-    the workers stay busy across models; returns {aero: summary}."""
-    if not aeros:
-        return {}
-    studies = [_open_study(model, Path(out) / aero, aero, speeds, n_steps, quick, preset, dof)
-               for aero in aeros]
-    which = ", ".join(aeros) + ("" if preset == "default" else f"; {preset}")
-    _compute(model, studies, executor, progress, f"study ({which})")
-    return {s.aero: _finish_study(model, s) for s in studies}
 
 
 def run_study(model: InsectModel, out: str | Path, aero: str = "qs",
@@ -245,18 +226,25 @@ def run_paper_study(model: InsectModel, out: str | Path,
     out = Path(out) / "quick" if quick else Path(out)
     if preset != "default":
         out = out / preset
-    summaries = run_studies(model, out, aeros, speeds, n_steps, progress, executor, quick,
-                            preset, dof)
+    mains = [_open_study(model, out / a, a, speeds, n_steps, quick, preset, dof)
+             for a in aeros]
+    # the calibrated preset beside the default: its (cheap) studies in the same batch, so
+    # that they fill the workers while the longest UVLM tasks finish
+    cals = [_open_study(model, out / "calibrated" / a, a, speeds, n_steps, quick,
+                        "calibrated", dof)
+            for a in (cheap_calibrated(aeros) if inputs and preset == "default" else [])]
+    which = ", ".join(aeros) + ("" if preset == "default" else f"; {preset}")
+    _compute(model, mains + cals, executor, progress,
+             f"study ({which}{'; calibrated ' + ', '.join(s.aero for s in cals) if cals else ''})")
+    summaries = {s.aero: _finish_study(model, s) for s in mains}
     tasks = {aero: study_tasks(aero, speeds, quick, n_steps, preset, dof) for aero in aeros}
     sections, numbers = {}, {}
     if inputs:  # the sensitivity table; the calibrated preset beside the default
-        calibrated = run_studies(model, out / "calibrated",
-                                 cheap_calibrated(aeros) if preset == "default" else [],
-                                 speeds, n_steps, progress, executor, quick, "calibrated", dof)
+        calibrated = {s.aero: _finish_study(model, s) for s in cals}
         others = {a: study_tasks(a, speeds, quick, n_steps, "calibrated", dof)
                   for a in aeros if a not in calibrated}
         sections, numbers = inputs_sections(model, out, aeros, summaries, tasks, speeds,
-                                            calibrated, others, preset, progress)
+                                            calibrated, others, preset, progress, executor)
     return write_paper_report(model, out, summaries, tasks, speeds, quick=quick,
                               extra_sections={**sections, **(extra_sections or {})},
                               extra_results=numbers)

@@ -9,6 +9,7 @@ import pytest
 
 from insectdyn.cli import main
 from insectdyn.errors import ParameterError
+from insectdyn.study.inputs_report import run_sensitivity
 from insectdyn.study.tasks import StudyTask, run_task
 
 from .conftest import SPEEDS
@@ -40,9 +41,16 @@ def test_dask_two_workers_equal_serial(qs_reference, tmp_path, hawkmoth):
             reproduce.StudyProgress = real
         body_task = StudyTask("qs+body", 1.0)
         [(_, on_worker)] = list(executor.run(hawkmoth, [body_task], lambda key, stage: None))
+        # the sensitivity units (another work function) on the workers: the serial numbers
+        tasks = reproduce.study_tasks("qs", [0.0, 1.0])
+        results = summary["tasks"][:2]
+        units = run_sensitivity(hawkmoth, tmp_path / "dask_sens", tasks, results, False,
+                                executor)
     finally:
         executor.close()
     assert json.dumps(on_worker) == json.dumps(run_task(hawkmoth, body_task))
+    serial = run_sensitivity(hawkmoth, tmp_path / "serial_sens", tasks, results, False)
+    assert json.dumps(units) == json.dumps(serial) and len(units[1]["rows"]) > 0
     assert summary["run"] == {"tasks": 3, "reused": 0, "computed": 3}
     assert ((tmp_path / "qs" / "results.json").read_bytes()
             == (qs_reference / "results.json").read_bytes())
