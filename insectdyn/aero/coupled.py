@@ -587,9 +587,8 @@ def _trilinear(x, y, z, lo, h, vals):
 def _ring_fade(g, lo, h, vals, s0, width, n):
     """Weight (R, S) of each ring of the grid ``g`` (R+1, S+1, 3; body frame) in the wake
     potential seen by the body: with s_lb a lower bound of the signed distance of the ring's
-    four corner triangles (both diagonal splits; the smallest at (n+1)(n+2)/2 sample points of
-    each, less the largest edge or diagonal / n), w = 0 for s_lb <= s0, 1 for s_lb >= s0 +
-    width, and the C¹ ramp 3t² - 2t³ between.
+    two triangles (the smallest at (n+1)(n+2)/2 sample points of each, less the largest edge
+    / n), w = 0 for s_lb <= s0, 1 for s_lb >= s0 + width, and the C¹ ramp 3t² - 2t³ between.
     Every quantity is continuous in the vertices (fixed samples), so w is too."""
     nr, ns = g.shape[0] - 1, g.shape[1] - 1
     n0, n1, n2 = vals.shape
@@ -607,15 +606,12 @@ def _ring_fade(g, lo, h, vals, s0, width, n):
             if off:
                 continue
             edge = 0.0
-            for a, b in ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3)):
+            for a, b in ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2)):
                 d = c[b] - c[a]
                 edge = max(edge, math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2))
             smin = np.inf
-            # the four triangles of both diagonals: the weight does not depend on which corner
-            # is first, so a ring and its mirror image (whose corners run the other way round)
-            # get the same weight, and either split of a warped ring is covered
-            for t in range(4):
-                p0, p1, p2 = c[t], c[(t + 1) % 4], c[(t + 2) % 4]
+            for t in range(2):
+                p0, p1, p2 = c[0], c[1 + t], c[2 + t]
                 for u in range(n + 1):
                     for v in range(n + 1 - u):
                         x = p0 + (u / n) * (p1 - p0) + (v / n) * (p2 - p0)

@@ -543,3 +543,18 @@ def test_quick_trim_converges_with_the_faded_wake(hawkmoth):
     aero = CoupledUVLMBody(nc=2, ns=4).bind(hawkmoth)  # wake_fade=1.0, the default
     tr = trim_(hawkmoth, 2.0, aero=aero, method="averaged", n_steps=16)
     assert tr.converged and tr.residual <= 1e-7
+
+
+@pytest.mark.slow
+def test_hover_averaged_trim_converges_with_the_faded_wake(hawkmoth):
+    """The default coupled model (4 x 8 wings, 32 x 20 body, fade on) trims in hover, averaged,
+    to 1e-7 (measured 2.3e-9 in 36 evaluations, f 24.513 Hz, φ̄ -8.313°, ᾱ 94.715°; 4 min on
+    2 threads). The fade's weight is only continuous (a minimum over sheet samples, trilinear
+    distance table): a variant with twice the samples (both diagonal splits of every ring)
+    stalled here at 2.2e-5 (docs/validation/panel.md sec. 5, item 6)."""
+    from insectdyn.flight.trim import trim as trim_  # noqa: PLC0415
+
+    tr = trim_(hawkmoth, 0.0, aero=CoupledUVLMBody().bind(hawkmoth), method="averaged",
+               n_steps=40)
+    assert tr.converged and tr.residual <= 1e-7
+    assert tr.frequency_hz == pytest.approx(24.513, abs=0.01)
