@@ -58,11 +58,11 @@ PAPER_MODELS = ("qs", "qs+body", "uvlm", "uvlm+body")
 DEFAULT_MODELS = ("qs", "qs+body", "uvlm")
 """What ``insectdyn reproduce`` runs without ``--aero``: the paper's models less ``uvlm+body``
 (``--aero uvlm+body`` runs it; the tables mark its rows when it is not run). With its default
-ring fade its periodic trims converge at the default resolution at 1 m/s (a task of 78 s),
-2 m/s (31 evaluations, 2 minutes) and 3 m/s (286 evaluations, 17 minutes); at 4 m/s the
-solve ended at residual 1e-2 after 235 evaluations (15 minutes), in hover it stood at 1.2e-3
-after 138 (docs/validation/panel.md sec. 5): 30-50 minutes of CPU more, two of five rows
-marked."""
+ring fade its periodic trims converge at the default resolution at 1, 2 and 3 m/s (tasks of
+about 1, 2 and 12 minutes, the last after 357 evaluations); at 4 m/s the solve fails (13
+minutes) and in hover only the averaged trim converges (10 minutes): 24 minutes on 2 loaded cores
+for five rows, two of them marked (docs/validation.md, "The paper's study with
+`uvlm+body`")."""
 
 QUICK_OPTIONS = {"nc": 2, "ns": 4}
 """``--quick``: the model options a coarse run passes where the model's class takes them (the
