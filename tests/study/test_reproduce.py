@@ -93,3 +93,38 @@ def test_a_failing_solver_is_recorded_and_the_study_goes_on(tmp_path, monkeypatc
     monkeypatch.setattr(tasks, "trim", real_trim)  # a resume must not retry the task
     again = reproduce.run_study(hawkmoth, tmp_path, "qs", speeds=[1.0], progress=False)
     assert "diverged" in again["rows"][0]["note"]
+
+
+def test_paper_study_sends_every_unfinished_task_in_one_batch(tmp_path, hawkmoth):
+    """run_paper_study hands the executor one batch: every model's tasks and the calibrated
+    preset's, the longest first (no CasADi form before CasADi, with body before without, faster
+    speeds first), so that the workers stay busy across models; then the sensitivity units.
+    A rerun sends nothing (everything stored)."""
+    from insectdyn.study import reproduce
+    from insectdyn.study.executor import SerialExecutor
+    from insectdyn.study.tasks import run_task
+
+    class Recording(SerialExecutor):
+        def __init__(self):
+            self.batches = []
+
+        def run(self, model, tasks, stage, work=run_task):
+            self.batches.append([t.key for t in tasks])
+            yield from super().run(model, tasks, stage, work)
+
+    ex = Recording()
+    reproduce.run_paper_study(hawkmoth, tmp_path, ["qs", "qs+body"], [1.0, 2.0], quick=True,
+                              progress=False, executor=ex)
+    first, sensitivity = ex.batches
+    assert first == ["qs+body_2.00_quick", "qs+body_calibrated-qs_2.00_quick",
+                     "qs+body_1.00_quick", "qs+body_calibrated-qs_1.00_quick",
+                     "qs_2.00_quick", "qs_calibrated-qs_2.00_quick",
+                     "qs_1.00_quick", "qs_calibrated-qs_1.00_quick"]
+    assert sensitivity == ["qs_1.00_quick", "qs_2.00_quick"]
+    for folder in ("quick/qs", "quick/qs+body", "quick/calibrated/qs"):
+        run = json.loads((tmp_path / folder / "run.json").read_text())
+        assert run == {"tasks": 2, "reused": 0, "computed": 2}, folder
+    ex.batches.clear()
+    reproduce.run_paper_study(hawkmoth, tmp_path, ["qs", "qs+body"], [1.0, 2.0], quick=True,
+                              progress=False, executor=ex)
+    assert ex.batches == [[], []]
