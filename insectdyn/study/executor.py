@@ -78,6 +78,7 @@ class DaskExecutor:
             raise ParameterError("--workers/--scheduler need Dask: pip install "
                                  "insectdyn[dask]") from None
         self.cluster = None
+        self._model = self._shared = None
         if scheduler is not None:
             try:
                 self.client = Client(scheduler, timeout=30)
@@ -97,7 +98,7 @@ class DaskExecutor:
             return
         self.client.subscribe_topic(STAGE_TOPIC,
                                     lambda event: stage(event[1]["key"], event[1]["stage"]))
-        shared = self.client.scatter(model, broadcast=True)  # sent once, not per task
+        shared = self._scattered(model)
         futures = {self.client.submit(_run_on_worker, shared, task, work, pure=False): task
                    for task in tasks}
         try:
@@ -107,6 +108,17 @@ class DaskExecutor:
             self.client.unsubscribe_topic(STAGE_TOPIC)
             for fut in futures:
                 fut.cancel()
+
+    def _scattered(self, model: InsectModel):
+        """The model on every worker, sent once per executor, not per task nor per batch: a
+        new scatter of the same (content-hashed) key right after the previous batch's future
+        was released could have the scheduler drop the data the new tasks need ("lost
+        dependencies", seen with three batches in a row); a unique key and one future held
+        for the executor's life avoid that."""
+        if self._model is not model:
+            self._shared = self.client.scatter(model, broadcast=True, hash=False)
+            self._model = model
+        return self._shared
 
     def close(self) -> None:
         self.client.close()
