@@ -95,8 +95,8 @@ body is multiplied by it; a bound ring's Neumann row i becomes
 ``w_i (row i) + (1 - w_i) a_ii Γ_i = 0`` (a_ii ring i's own normal-wash), so Γ_i goes to 0
 continuously where the hard clip (kept: corners or collocation point inside) jumped.  The
 body's potential, μ, the loads and the trims' residual are then continuous (tested), and the
-joint system is solved as exactly
-(its Dirichlet rows with the faded wake vanish to 1e-10, tested).  A faded wake ring still acts
+joint system is solved as exactly (its Dirichlet rows with the faded wake vanish to 1e-10,
+tested).  A faded wake ring still acts
 on the wings and the wake, and the body still convects it; what is dropped is the body's
 response to the wake within about (1.1 + wake_fade) D of its surface, which constant-strength
 panels of size D do not resolve anyway, and the wing root within 1.1 D of the body.  With it
@@ -672,19 +672,21 @@ def wake_potential_doublet(points: np.ndarray, surfaces, symmetry: bool,
     :data:`WAKE_BLOCK` rings as multipoles beyond that opening criterion; with ``far`` (built
     for these ``points``, body centre at ``centre``) the far rows' potential by its
     :class:`HarmonicFarField`.  ``fade``: a function of a ring grid ``(R+1, S+1, 3)``
-    (inertial, the image already mirrored) giving each ring's weight ``(R, S)``
-    (:class:`RingFade`, via :meth:`BodyCoupling.ring_weights`); the rings' circulations are
+    (inertial) giving each ring's weight ``(R, S)`` (:class:`RingFade`, via
+    :meth:`BodyCoupling.ring_weights`); the rings' circulations, and their images', are
     multiplied by it."""
     use_far = far is not None and far.coarse is not None
     out = np.zeros(len(points))
     out_c = np.zeros(len(far.coarse)) if use_far else None
     for s in surfaces:
         if s.n_rows > 0:
-            grid, gam0 = s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows]
+            grid, gam = s.wake_verts[: s.n_rows + 1], s.wake_gamma[: s.n_rows]
+            if fade is not None:
+                # the image ring's weight is its ring's: in the half model the body is
+                # mirror-symmetric and in the symmetry plane, and the half system needs a
+                # potential symmetric to round-off
+                gam = gam * fade(grid)
             for mirror in (False, True) if symmetry else (False,):
-                gam = gam0
-                if fade is not None:
-                    gam = gam0 * fade(grid * np.array([1.0, -1.0, 1.0]) if mirror else grid)
                 rows = None
                 if use_far:
                     g = grid * np.array([1.0, -1.0, 1.0]) if mirror else grid
@@ -777,8 +779,9 @@ class BodyCoupling:
         self.wake_theta = wake_theta
         self.wake_far = bool(wake_far)
         self.fade = None if wake_fade is None else RingFade(body.mesh, wake_fade)
-        self.n_faded = 0  # wake rings (and images) seen with weight < 1, summed over levels
-        self.weights: list[np.ndarray] = []  # the ring weights of the latest solve, in order
+        self.n_faded = 0  # wake rings seen with weight < 1 (images alike), summed over levels
+        self.weights: list[np.ndarray] = []  # the wake rings' weights of the latest solve,
+        # one array per wake (its image's the same), in the order of the surfaces
         self.bound_weights = None  # the bound rings' weights of the latest solve (all lattices)
         self.n_faded_bound = 0  # bound rings with weight < 1, summed over the levels
         self._far: dict[bool, HarmonicFarField] = {}  # per symmetry: half or all points

@@ -128,6 +128,5 @@ def develop_wake(model: InsectModel, kin: WingKinematics, aero: AeroModel,
     """The base tethered run of :func:`tethered_average_6dof` over ``n_cycles`` + 1 wingbeats
     from rest: the mean of its last wingbeat and the wake after ``n_cycles`` (the start of
     that last wingbeat), from which each perturbed run repeats only the last wingbeat."""
-    mean, wake = _tethered_mean(model, kin, aero, *_motion_6dof(vel_g, omega_b, quat), n_steps,
-                                n_cycles + 1, keep=n_steps * n_cycles)
-    return mean, wake
+    return _tethered_mean(model, kin, aero, *_motion_6dof(vel_g, omega_b, quat), n_steps,
+                          n_cycles + 1, keep=n_steps * n_cycles)

@@ -500,8 +500,9 @@ def test_no_penetration_with_the_faded_wake(hawkmoth, kin):
     """With wake_fade the joint system is solved as exactly: the Dirichlet rows recomputed
     from their parts with the faded wake (each ring's circulation times its weight, the
     weights the model used, in its order) vanish to 1e-10 of |Sσ| after 14 steps in which
-    rings were faded; the ring and its image get the same weight (the half system's
-    symmetry), else this would fail at ~5e-4 (measured with an asymmetric table)."""
+    rings were faded; an image ring takes its ring's weight (the half system needs a
+    symmetric potential: with weights that differed, from an asymmetric distance table, this
+    failed at ~5e-4)."""
     aero = coarse().bind(hawkmoth)  # the default: wake_fade=1.0
     assert aero.wake_fade == 1.0
     march(hawkmoth, kin, aero, 14)
@@ -511,9 +512,10 @@ def test_no_penetration_with_the_faded_wake(hawkmoth, kin):
     weights = iter(c.weights)
     for s in sol._surf:
         if s.n_rows:
+            w = next(weights)  # the ring's and its image's
             for m in (False, True):
                 phi += sheet_potential(xc, s.wake_verts[: s.n_rows + 1],
-                                       s.wake_gamma[: s.n_rows] * next(weights), s.sign, m)
+                                       s.wake_gamma[: s.n_rows] * w, s.sign, m)
     assert np.abs(phi).max() < 1e-10 * np.abs(S @ c.sigma).max()
     assert c.residual < 1e-10
     # the bound rings near the body are faded too: weight 0 rings carry no circulation

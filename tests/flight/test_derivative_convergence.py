@@ -21,11 +21,12 @@ import pinocchio as pin
 import pytest
 
 import insectdyn
-from insectdyn.aero import AeroModel, register_model, unregister_model
+from insectdyn.aero import AeroModel
 from insectdyn.dynamics.state import BodyState
 from insectdyn.flight.averaging import reference_scales
 from insectdyn.flight.differences import ATOL, RTOL, DerivativeConvergence
 from insectdyn.flight.results import TrimResult
+from tests.helpers import registered
 
 C_LIN = 6e-3  # kg/s; assumed: of the order of ρUS of the hawkmoth's wingbeat (X_u⁺ ≈ −1)
 K_ROT = 1e-5  # kg m²/s; assumed: M_q⁺ of order one at the hover scales (−0.79)
@@ -62,12 +63,9 @@ class NoisyBody(LinearBody):
 
 
 @pytest.fixture(scope="module", autouse=True)
-def registered():
-    register_model("linbody", LinearBody)
-    register_model("noisybody", NoisyBody)
-    yield
-    unregister_model("linbody")
-    unregister_model("noisybody")
+def registered_models():
+    with registered({"linbody": LinearBody, "noisybody": NoisyBody}):
+        yield
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from insectdyn.aero.base import AeroModel, register_model, resolve_aero, unregister_model
+from insectdyn.aero.base import AeroModel, resolve_aero
 from insectdyn.dynamics.multibody import full_state
 from insectdyn.errors import ParameterError
 from insectdyn.flight import floquet, stability, trim
@@ -21,6 +21,7 @@ from insectdyn.flight.lateral import (
     derivatives_fd,
     trim_frame,
 )
+from tests.helpers import registered
 
 LON = list(LONGITUDINAL)
 LAT = list(LATERAL)
@@ -115,12 +116,9 @@ def test_linear_problem_recovers_known_lateral_modes(hawkmoth, trims):
     v̇ = Y_v v/m + Y_p p/m + (Y_r/m − u_e) r + gΦ, I (ṗ, ṙ) = (L, N), Φ̇ = p) built here by hand
     with an independently summed inertia (agreement 1e-8 relative)."""
     tr = trims[1.0]
-    register_model("linear-body", LinearBody)
-    try:
+    with registered({"linear-body": LinearBody}):
         aero = LinearBody(tr.kinematics.body_angle, tr.speed)
         st = stability(hawkmoth, tr, aero=aero, dof=6)
-    finally:
-        unregister_model("linear-body")
     assert st.method == "fd"
     assert np.abs(st.derivatives - D_LINEAR).max() <= 1e-8 * np.abs(D_LINEAR).max()
     m, g, u_e = hawkmoth.mass, hawkmoth.params.gravity, tr.speed

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import insectdyn
-from insectdyn.aero import register_model, unregister_model
 from insectdyn.aero.quasi_steady import QuasiSteady
 from insectdyn.aero.uvlm_model import UVLMAero
 from insectdyn.errors import ParameterError
 from insectdyn.flight import floquet, simulate, stability, tethered_average, trim
 from insectdyn.flight.trim_numeric import floquet_numeric, trim_numeric
+from tests.helpers import registered
 
 
 @pytest.fixture(scope="module")
@@ -123,14 +123,11 @@ def test_the_fallback_through_trim_reuses_the_averaged_solve(hawkmoth):
         name = "qs-numeric-test"
         has_casadi_form = False
 
-    register_model(NumericQS.name, NumericQS)
-    try:
+    with registered({NumericQS.name: NumericQS}):
         trim(hawkmoth, 2.0, aero=NumericQS.name, n_steps=40)
         stages = []
         tr = trim(hawkmoth, 2.0, aero=NumericQS.name, method="averaged", n_steps=40,
                   progress=stages.append)
-    finally:
-        unregister_model(NumericQS.name)
     assert tr.converged and tr.method == "averaged"
     assert stages == ["trim: quasi-steady start",
                       "trim averaged: the latest averaged solve, reused"]
