@@ -761,13 +761,15 @@ class BodyCoupling:
         n_gauss: Gauss nodes of the wake-potential line integral (eq. 10).
         length: scale L of the line integral's mapping to infinity (m), e.g. the wing length.
         push_offset: distance outside the surface a wake vertex is put when pushed out (m).
-        wake_potential, wake_theta, wake_far, wake_fade: as :class:`CoupledUVLMBody`.
+        wake_potential, wake_theta, wake_far: as :class:`CoupledUVLMBody`.
+        fade: the :class:`RingFade` of the body (``CoupledUVLMBody(wake_fade=...)``, built
+            once per bound model: its distance table costs a tenth of a wingbeat), or None.
     """
 
     def __init__(self, body: PanelBody, rho: float, n_gauss: int, length: float,
                  push_offset: float, wake_potential: str = "doublet",
                  wake_theta: float | None = None, wake_far: bool = True,
-                 wake_fade: float | None = None):
+                 fade: RingFade | None = None):
         # the options come checked from CoupledUVLMBody, the one place a user sets them
         self.body = body
         self.state = body.unsteady(rho=rho)
@@ -778,7 +780,7 @@ class BodyCoupling:
         self.wake_potential = wake_potential
         self.wake_theta = wake_theta
         self.wake_far = bool(wake_far)
-        self.fade = None if wake_fade is None else RingFade(body.mesh, wake_fade)
+        self.fade = fade
         self.n_faded = 0  # wake rings seen with weight < 1 (images alike), summed over levels
         self.weights: list[np.ndarray] = []  # the wake rings' weights of the latest solve,
         # one array per wake (its image's the same), in the order of the surfaces
@@ -1093,12 +1095,14 @@ class CoupledUVLMBody(UVLMAero):
                           require_range("wake_fade", wake_fade, 0.0, 100.0, lo_open=True))
         self.wings = bool(wings)
         self.panel_body: PanelBody | None = None
+        self.ring_fade: RingFade | None = None
         self.coupling: BodyCoupling | None = None
 
     def bind(self, model) -> CoupledUVLMBody:
         mesh = self._mesh if self._mesh is not None else body_mesh(model, self.n_axial,
                                                                    self.n_circ)
         self.panel_body = PanelBody(mesh)  # influence matrices + LU once per bound model
+        self.ring_fade = None if self.wake_fade is None else RingFade(mesh, self.wake_fade)
         super().bind(model)
         if self.options.load_method != "bernoulli":
             raise ParameterError("uvlm+body: options.load_method must be 'bernoulli' (the body's "
@@ -1116,7 +1120,7 @@ class CoupledUVLMBody(UVLMAero):
         self.coupling = BodyCoupling(self.panel_body, self.options.rho, self.n_gauss,
                                      float(np.max(pf.y) - np.min(pf.y)), offset,
                                      self.wake_potential, self.wake_theta, self.wake_far,
-                                     self.wake_fade)
+                                     self.ring_fade)
         return _CoupledSolver(self.lattices, self.options, self.half_model, self.coupling)
 
     def _body_pose(self, q: np.ndarray, v: np.ndarray):
@@ -1144,7 +1148,8 @@ class CoupledUVLMBody(UVLMAero):
     _STATE = (*UVLMAero._STATE, "coupling")  # the body's μ history is state too
 
     def _shared(self) -> list:
-        return [*super()._shared(), self.panel_body]  # its LU factor is fixed after bind
+        # fixed after bind: the body's LU factor and the fade's distance table
+        return [*super()._shared(), self.panel_body, self.ring_fade]
 
     def _joint_wrenches(self, loads: UVLMLoads) -> np.ndarray:
         out = super()._joint_wrenches(loads)
