@@ -35,11 +35,13 @@ half model) and the body doublets μ; the body sources are known, σ = n·v_b (e
   at most 32 that act through their multipole beyond the opening criterion
   :data:`BODY_THETA` (:meth:`PanelBody.induced_velocity`; error 1.6e-4 of the largest
   velocity against the panel-by-panel sum, below that sum's own far-field error, tested).
-  A convected wake vertex that lands inside the body is pushed out: moved along the
-  outward normal of the nearest panel (by centroid) to
-  ``push_offset`` outside that panel's plane (default: the median body panel diameter, so that
-  the panels resolve the pushed filament's field), re-tested, and counted in
-  :attr:`BodyCoupling.n_pushed`; a vertex still inside after three pushes rejects the step
+  A convected wake vertex within ``push_offset`` δ of the surface (default: the median body
+  panel diameter, so that the panels resolve the pushed filament's field) or inside it is
+  pushed out along a continuous soft normal to a distance δ·:func:`push_profile` of its soft
+  signed distance (from inside: about δ/2), continuous in the vertex so that the trims'
+  residual is (:meth:`BodyCoupling.push_out`); the vertices found inside are counted in
+  :attr:`BodyCoupling.n_pushed`, and a vertex the exact test still finds inside is pushed along
+  its nearest panel's normal, at most three times, else the step is rejected
   (:class:`~insectdyn.errors.StepRejected`).
 - Wing-body junction: the hinge sits at the side of the thorax (half the local radius from
   the symmetry plane, inside the body) and the rigid wing's root lobe passes through the body
@@ -544,26 +546,43 @@ FADE_SAMPLES = 12
 
 
 @njit(cache=True, parallel=True)
-def _softmin_plane_distance(points, cen, nrm, ell2):
-    """Signed distance from the body surface, approximate and continuous: the plane distances
-    (x - c_k)·n_k of the panels averaged with weights exp(-(|x - c_k|² - d²_min)/ℓ²), which
-    favour the nearest panels and vary continuously with x (a nearest-panel choice would
-    jump).  Negative inside; exact on a panel's plane near its centroid."""
+def _soft_surface(points, cen, nrm, ell2):
+    """Signed distance from the body surface and a surface normal, approximate and continuous:
+    the plane distances (x - c_k)·n_k of the panels and their normals n_k averaged with weights
+    exp(-(|x - c_k|² - d²_min)/ℓ²), which favour the nearest panels and vary continuously with
+    x (a nearest-panel choice would jump).  Distance negative inside, exact on a panel's plane
+    near its centroid; the normal is the weighted mean, normalised."""
     out = np.empty(points.shape[0])
+    normal = np.empty((points.shape[0], 3))
     for m in prange(points.shape[0]):
         px, py, pz = points[m, 0], points[m, 1], points[m, 2]
-        dmin = np.inf
+        dmin, kmin = np.inf, 0
         for k in range(cen.shape[0]):
             d2 = (px - cen[k, 0]) ** 2 + (py - cen[k, 1]) ** 2 + (pz - cen[k, 2]) ** 2
-            dmin = min(dmin, d2)
-        num = den = 0.0
+            if d2 < dmin:
+                dmin, kmin = d2, k
+        num = den = nx = ny = nz = 0.0
         for k in range(cen.shape[0]):
             dx, dy, dz = px - cen[k, 0], py - cen[k, 1], pz - cen[k, 2]
             w = math.exp(-(dx * dx + dy * dy + dz * dz - dmin) / ell2)
             num += w * (dx * nrm[k, 0] + dy * nrm[k, 1] + dz * nrm[k, 2])
             den += w
+            nx += w * nrm[k, 0]
+            ny += w * nrm[k, 1]
+            nz += w * nrm[k, 2]
         out[m] = num / den
-    return out
+        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if nn < 1e-6 * den:  # normals that cancel (deep inside): the nearest panel's
+            nx, ny, nz, nn = nrm[kmin, 0], nrm[kmin, 1], nrm[kmin, 2], 1.0
+        normal[m, 0], normal[m, 1], normal[m, 2] = nx / nn, ny / nn, nz / nn
+    return out, normal
+
+
+def push_profile(t: np.ndarray) -> np.ndarray:
+    """The push-out's distance map in units of the offset δ (:meth:`BodyCoupling.push_out`):
+    t ↦ 1/2 inside (t <= 0), (1 + t²)/2 on 0 < t < 1, t beyond; continuous with its slope."""
+    t = np.asarray(t, float)
+    return np.where(t >= 1.0, t, 0.5 * (1.0 + np.clip(t, 0.0, 1.0) ** 2))
 
 
 @njit(cache=True, inline="always")
@@ -628,7 +647,7 @@ class RingFade:
     """Which wake rings the body sees: a ring whose sheet comes near the body surface is faded
     out of the wakes' potential on the body (module doc, "Wake rings at the body").
 
-    The signed distance from the surface (:func:`_softmin_plane_distance`, ℓ = the median panel
+    The signed distance from the surface (:func:`_soft_surface`, ℓ = the median panel
     diameter D) is tabulated once on a grid of spacing D/2 over the body's box widened by the
     band, and interpolated trilinearly (continuous).  A ring's weight (:func:`_ring_fade`) is 0
     within ``s0`` of the surface, 1 beyond ``s0 + width``, a C¹ ramp between.
@@ -655,8 +674,8 @@ class RingFade:
         self.lo[1], n[1] = -half_y * self.h, 2 * half_y + 1
         axes = [self.lo[k] + self.h * np.arange(n[k]) for k in range(3)]
         nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        self.values = _softmin_plane_distance(nodes, mesh.centroids, mesh.normals,
-                                              D * D).reshape(tuple(n))
+        self.values = _soft_surface(nodes, mesh.centroids, mesh.normals,
+                                    D * D)[0].reshape(tuple(n))
 
     def weights(self, grid_b: np.ndarray) -> np.ndarray:
         """Weights ``(R, S)`` of the rings of a grid ``(R+1, S+1, 3)`` in the body frame."""
@@ -776,6 +795,8 @@ class BodyCoupling:
         self.n_gauss = n_gauss
         self.length = float(length)
         self.push_offset = float(push_offset)
+        D = float(np.median(body.mesh.diameters))
+        self._ell2 = D * D  # the soft surface's length scale, RingFade's
         self.core_sq = 0.0
         self.wake_potential = wake_potential
         self.wake_theta = wake_theta
@@ -844,23 +865,42 @@ class BodyCoupling:
         return u
 
     def push_out(self, x: np.ndarray) -> np.ndarray:
-        """Wake vertices (inertial, at the current level) moved out of the body (module doc)."""
+        """Wake vertices (inertial, at the current level) moved out of the body (module doc):
+        a vertex at soft signed distance d < δ (δ = ``push_offset``, :func:`_soft_surface`)
+        goes along the soft normal to distance δ·:func:`push_profile`(d/δ), i.e. from inside
+        to δ/2 (0.2-0.4 δ where the surface curves: the soft distance is not linear along the
+        normal there; tested), a vertex beyond δ stays: a map continuous in the vertex (a push
+        that switched on when the vertex crossed the surface made the trims' residual jump:
+        in hover by 8e-4 where 3 more of the 76 vertices went in).  A vertex that the exact
+        test still finds inside (the soft distance is approximate) is pushed along its nearest
+        panel's normal, at most three times, else the step is rejected."""
         if self.pose is None:
             return x
         tic = time.perf_counter()
         R, p = self.pose[:2]
         xb = self.to_body(x)
         m = self.body.mesh
+        delta = self.push_offset
+        self.n_pushed += int(np.count_nonzero(self.inside(xb)))
+        # the body's box widened by 3δ: the soft distance, a mean of plane distances, can be
+        # below δ a little beyond the box widened by δ (at the nose's triangle fan)
+        near = np.flatnonzero(np.all((xb > m.vertices.min(axis=0) - 3 * delta)
+                                     & (xb < m.vertices.max(axis=0) + 3 * delta), axis=1))
+        if len(near):
+            d, nrm = _soft_surface(np.ascontiguousarray(xb[near]), m.centroids, m.normals,
+                                   self._ell2)
+            move = d < delta
+            k = near[move]
+            xb[k] += ((delta * push_profile(d[move] / delta) - d[move])[:, None] * nrm[move])
         for _ in range(3):
             bad = np.flatnonzero(self.inside(xb))
             if len(bad) == 0:
                 self._tick("push-out", tic)
                 return xb @ R.T + p
-            self.n_pushed += len(bad)
             d2 = ((xb[bad, None, :] - m.centroids[None]) ** 2).sum(axis=2)
             k = np.argmin(d2, axis=1)
             h = np.einsum("ij,ij->i", xb[bad] - m.centroids[k], m.normals[k])
-            xb[bad] += (self.push_offset - h)[:, None] * m.normals[k]
+            xb[bad] += (delta - h)[:, None] * m.normals[k]
         bad = np.flatnonzero(self.inside(xb))
         if len(bad):
             raise StepRejected(f"{len(bad)} wake vertices stay inside the body after three "

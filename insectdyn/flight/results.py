@@ -89,6 +89,12 @@ class TrimResult:
     kinematics: WingKinematics
     residual_vector: list[float] = field(default_factory=list)
     n_steps: int = 80
+    unknowns: list[float] | None = None
+    jacobian: list[list[float]] | None = None
+    """Of a periodic trim by simulation: the solve's unknowns at the trim (f Hz, φ̄ rad, ᾱ rad
+    and the planar state at the start of the warm-up, which ``x0`` is not) and the residual's
+    Jacobian there (differenced and Broyden-updated), which start the trim of a neighbouring
+    problem (:func:`insectdyn.flight.trim_numeric.trim_numeric`)."""
 
     @property
     def body_angle_deg(self) -> float:
@@ -108,7 +114,8 @@ class TrimResult:
             "x0_flight_mechanics": self.x0.flight_mechanics(), "residual": self.residual,
             "converged": self.converged, "iterations": self.iterations,
             "kinematics": self.kinematics.to_dict(), "residual_vector": self.residual_vector,
-            "n_steps": self.n_steps,
+            "n_steps": self.n_steps, "unknowns": self.unknowns,
+            "jacobian": self.jacobian,
         }
 
     @classmethod
@@ -119,7 +126,8 @@ class TrimResult:
             return cls(**{k: d[k] for k in keys}, x0=BodyState.from_dict(d["x0"]),
                        kinematics=WingKinematics.from_dict(d["kinematics"]),
                        residual_vector=list(d.get("residual_vector", [])),
-                       n_steps=int(d.get("n_steps", 80)))
+                       n_steps=int(d.get("n_steps", 80)), unknowns=d.get("unknowns"),
+                       jacobian=d.get("jacobian"))
         except KeyError as exc:
             raise ParameterError(f"trim result: missing field {exc.args[0]!r}") from None
 

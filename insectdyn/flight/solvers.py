@@ -8,6 +8,7 @@ nothing of flight.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -59,9 +60,19 @@ def newton_broyden(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
     return z, r, max_iter
 
 
+class Root(NamedTuple):
+    """What a root finder found: the best iterate ``z``, its residual ``r``, the residual
+    ``evaluations`` spent (Jacobian columns included) and the last ``jacobian`` (None if none
+    was formed), which can start the solve of a neighbouring problem."""
+
+    z: np.ndarray
+    r: np.ndarray
+    evaluations: int
+    jacobian: np.ndarray | None
+
+
 def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
-                        scale: np.ndarray, tol: float, max_evaluations: int,
-                        ) -> tuple[np.ndarray, np.ndarray, int]:
+                        scale: np.ndarray, tol: float, max_evaluations: int) -> Root:
     """Root of ``residual`` by Levenberg–Marquardt (MINPACK through ``scipy.optimize``) with
     forward-difference Jacobians (relative step 1e-6) and variables scaled by ``scale``.
 
@@ -73,8 +84,7 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
     no descent direction at residual 6e-4, where LM reached 2e-14 in 14 steps). A step that
     breaks the UVLM's shedding rule counts as a large residual, so the trust region shrinks.
     ``max_evaluations`` bounds the LM steps (each Jacobian costs ``len(z0)`` more
-    evaluations). Returns the iterate, its residual and the number of residual evaluations,
-    Jacobian columns included."""
+    evaluations). Returns a :class:`Root` (its Jacobian MINPACK's last difference one)."""
     count = [0]
 
     def safe(z: np.ndarray) -> np.ndarray:
@@ -87,7 +97,7 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
     sol = least_squares(safe, z0, x_scale=scale, diff_step=1e-6, method="lm",
                         xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_evaluations)
     r = residual(sol.x) if np.max(np.abs(sol.fun)) < 10.0 else sol.fun
-    return sol.x, np.asarray(r), count[0] + 1
+    return Root(sol.x, np.asarray(r), count[0] + 1, np.asarray(sol.jac))
 
 
 def _difference_jacobian(call, z, r, steps) -> np.ndarray | None:
@@ -103,8 +113,8 @@ def _difference_jacobian(call, z, r, steps) -> np.ndarray | None:
 
 def broyden_levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
                                 scale: np.ndarray, tol: float, max_evaluations: int,
-                                rel_step: float = 1e-6,
-                                ) -> tuple[np.ndarray, np.ndarray, int]:
+                                rel_step: float = 1e-6, jacobian: np.ndarray | None = None,
+                                ) -> Root:
     """Root of ``residual`` by Levenberg–Marquardt whose Jacobian, differenced once (forward,
     steps ``rel_step`` × ``scale``), is then kept by Broyden's rank-one update
     J ← J + (y − J s) sᵀ / (sᵀ s) after every evaluation (Dennis & Schnabel 1996, sec. 8.1)
@@ -115,8 +125,10 @@ def broyden_levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0
     gain ratio ρ, μ ← νμ, ν ← 2ν after one that does not). A step whose residual raises
     :class:`StepRejected` or ``FloatingPointError`` or is not finite is a failed step. Each
     iteration costs one residual evaluation where MINPACK's LM (:func:`levenberg_marquardt`)
-    spends ``len(z0)`` more per Jacobian. Returns the best iterate, its residual and the number
-    of residual evaluations (Jacobian columns included)."""
+    spends ``len(z0)`` more per Jacobian. ``jacobian``: a first Jacobian instead of the first
+    difference one (e.g. the one a neighbouring problem's solve ended with: the wings-only
+    trim's for the trim with the body), treated like a Broyden-updated one: differenced afresh
+    when two steps in a row fail with it. Returns a :class:`Root`."""
     count = [0]
 
     def call(z: np.ndarray) -> np.ndarray | None:
@@ -132,8 +144,12 @@ def broyden_levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0
     z = np.array(z0, float)
     r = call(z)
     if r is None:
-        return z, np.full(len(z), np.inf), count[0]
+        return Root(z, np.full(len(z), np.inf), count[0], None)
     J, fresh, fails, nu, mu = None, False, 0, 2.0, None
+    if jacobian is not None:
+        J = np.array(jacobian, float)
+        if J.shape != (len(r), len(z)):
+            raise ValueError(f"jacobian: shape {J.shape}, expected {(len(r), len(z))}")
     while np.max(np.abs(r)) > tol and count[0] < max_evaluations:
         if J is None:
             if count[0] + len(z) >= max_evaluations:
@@ -163,4 +179,4 @@ def broyden_levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0
             mu, nu, fails = mu * nu, 2 * nu, fails + 1
             if fails >= 2 and not fresh:
                 J = None  # the updated Jacobian went stale: difference afresh
-    return z, r, count[0]
+    return Root(z, r, count[0], J)

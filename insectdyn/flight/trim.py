@@ -42,7 +42,7 @@ __all__ = ["METHODS", "TrimResult", "check_speed", "trim"]
 def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
          method: str = "periodic", kinematics: WingKinematics | None = None,
          n_steps: int | None = None, tol: float = 1e-10, max_iter: int = 30,
-         progress: Progress = no_progress) -> TrimResult:
+         progress: Progress = no_progress, initial: TrimResult | None = None) -> TrimResult:
     """Trim the insect at ``speed`` m/s (see the module docstring for the two methods).
 
     ``kinematics`` (default: the preset at ``speed``) fixes everything but f, φ̄, ᾱ, which are
@@ -53,6 +53,9 @@ def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
     80 for the quasi-steady model, 40 for the UVLM). A model without a CasADi form is trimmed
     by :func:`insectdyn.flight.trim_numeric.trim_numeric` from the quasi-steady trim.
     ``progress`` is called with each stage (:data:`insectdyn.flight.results.Progress`).
+    ``initial``: for a model trimmed by simulation, a periodic trim of a neighbouring problem by
+    simulation to start from, with its Jacobian (the study gives the wings-only UVLM trim at the
+    same speed to the trim with the body, :func:`insectdyn.flight.trim_numeric.trim_numeric`).
     """
     speed = check_speed(speed)
     check_method(method)
@@ -64,11 +67,15 @@ def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
     if not (isinstance(n_steps, int) and 8 <= n_steps <= 2000):
         raise ParameterError(f"n_steps: {n_steps!r} out of allowed range [8, 2000]")
     if resolved.has_casadi_form:
+        if initial is not None:
+            raise ParameterError(f"initial: a start for the trims by simulation; {resolved.name} "
+                                 "is trimmed by CasADi from its kinematics")
         return trim_casadi(model, speed, resolved, method, kinematics, n_steps, tol, max_iter,
                            progress)
-    progress("trim: quasi-steady start")
-    start = trim_casadi(model, speed, resolve_aero("qs", model), "periodic", kinematics,
-                        n_steps, 1e-10, 30)
+    if initial is None:
+        progress("trim: quasi-steady start")
+        initial = trim_casadi(model, speed, resolve_aero("qs", model), "periodic", kinematics,
+                              n_steps, 1e-10, 30)
     # ``aero`` as given: a registered name lets trim_numeric recognise its latest averaged solve
-    return trim_numeric(model, speed, aero, method=method, initial=start, n_steps=n_steps,
+    return trim_numeric(model, speed, aero, method=method, initial=initial, n_steps=n_steps,
                         progress=progress)

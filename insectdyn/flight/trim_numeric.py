@@ -74,6 +74,13 @@ def _last_wingbeat(model, kin, aero, x0, n_steps, warmup) -> tuple[Trajectory, T
     return last, warm
 
 
+def _per_unit(U: float) -> np.ndarray:
+    """The periodic residual's row scales: velocities and the mean speed and climb over U (the
+    reference speed of the trial kinematics, eq. 17); the kept :attr:`TrimResult.jacobian` is in
+    the unscaled rows, so that it starts a solve whose U differs."""
+    return np.array([1 / U, 1 / U, 1.0, 1.0, 1 / U, 1 / U, 1.0])
+
+
 def _periodic_residual(model, kin0, aero, speed, U, n_steps, warmup):
     def residual(z: np.ndarray) -> np.ndarray:
         kin = _trial_kin(kin0, z[:3])
@@ -151,7 +158,7 @@ def _reported(residual: Callable[[np.ndarray], np.ndarray], label: str,
     return reported
 
 
-_LAST_AVERAGED: list = []  # [(model, aero, key, (z, r, iterations))]: the latest solve
+_LAST_AVERAGED: list = []  # [(model, aero, key, Root)]: the latest solve
 
 
 def _averaged_solve(model, aero, aero_model, speed, kin0, p0, n_steps, warmup, tol,
@@ -164,13 +171,20 @@ def _averaged_solve(model, aero, aero_model, speed, kin0, p0, n_steps, warmup, t
         m, a, k, solved = _LAST_AVERAGED[0]
         if m is model and (a == aero if isinstance(aero, str) else a is aero) and k == key:
             progress("trim averaged: the latest averaged solve, reused")
-            return solved[0].copy(), solved[1].copy(), solved[2]
+            return solved.z.copy(), solved.r.copy(), solved.evaluations
     res = _reported(_averaged_residual(model, kin0, aero_model, speed, n_steps, warmup),
                     "averaged", progress)
     solved = broyden_levenberg_marquardt(res, p0, np.array([0.05 * p0[0], 0.1, 0.1]), tol,
                                          max_evaluations)
-    _LAST_AVERAGED[:] = [(model, aero, key, (solved[0].copy(), solved[1].copy(), solved[2]))]
-    return solved
+    _LAST_AVERAGED[:] = [(model, aero, key, solved)]
+    return solved.z.copy(), solved.r.copy(), solved.evaluations
+
+
+def _warm_start(initial: TrimResult | None, method: str) -> bool:
+    """Whether ``initial`` starts the periodic solve directly: a periodic trim by simulation
+    (its unknowns and Jacobian kept), e.g. the wings-only trim for the trim with the body."""
+    return (method == "periodic" and initial is not None and initial.method == "periodic"
+            and initial.unknowns is not None and initial.jacobian is not None)
 
 
 def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
@@ -181,7 +195,10 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
     quasi-steady periodic trim) gives the starting point and the kinematics shape.
 
     Both solves are Levenberg–Marquardt with Broyden updates (module docstring), the periodic
-    orbit from the averaged trim and finished by MINPACK's LM where it stalls.
+    orbit from the averaged trim and finished by MINPACK's LM where it stalls. An ``initial``
+    that is a periodic trim by simulation (:func:`_warm_start`: the wings-only trim at the same
+    speed, for the trim with the body) starts the periodic solve at its unknowns with its
+    Jacobian, with no averaged solve and no difference Jacobian first.
     ``max_evaluations`` bounds the residual evaluations of each solve. ``warmup`` (default 1
     for a stateful model, 0 for a stateless one): wingbeats flown before the residual's
     wingbeat. ``progress`` is called after every residual
@@ -201,25 +218,31 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
     initial = initial or trim_casadi(model, speed, resolve_aero("qs", model), "periodic", None,
                                      n_steps, 1e-10, 30)
     kin0 = initial.kinematics
-    p0 = np.array([initial.frequency_hz, math.radians(initial.phi_mean_deg),
-                   math.radians(initial.alpha_mean_deg)])
+    p0 = initial.parameters
     U = reference_scales(model, kin0).U
     scale_p = np.array([0.05 * p0[0], 0.1, 0.1])
-    z, r, it = _averaged_solve(model, aero, aero_model, speed, kin0, p0, n_steps, warmup, tol,
-                               max_evaluations, progress)
-    p, x0 = z, BodyState.longitudinal(speed, 0.0, 0.0, kin0.body_angle)
+    z, jac, it = None, None, 0
+    if _warm_start(initial, method):
+        z = np.array(initial.unknowns, float)
+        jac = _per_unit(U)[:, None] * np.array(initial.jacobian, float)
+        progress("trim periodic: from the given periodic trim and its Jacobian")
+    else:
+        z, r, it = _averaged_solve(model, aero, aero_model, speed, kin0, p0, n_steps, warmup,
+                                   tol, max_evaluations, progress)
+    p, x0 = z[:3], BodyState.longitudinal(speed, 0.0, 0.0, kin0.body_angle)
     if method == "periodic":  # from the averaged trim, with the initial trim's body state
         res = _reported(_periodic_residual(model, kin0, aero_model, speed, U, n_steps, warmup),
                         "periodic", progress)
-        z0 = np.concatenate([p, list(initial.x0.planar_state())])
+        z0 = z if jac is not None else np.concatenate([p, list(initial.x0.planar_state())])
         scale = np.concatenate([scale_p, [0.1 * U, 0.1 * U, 0.1 * p0[0], 0.1]])
-        z, r, it_p = broyden_levenberg_marquardt(res, z0, scale, tol, max_evaluations)
+        z, r, it_p, jac = broyden_levenberg_marquardt(res, z0, scale, tol, max_evaluations,
+                                                      jacobian=jac)
         it += it_p
         if not np.max(np.abs(r)) <= tol:
             # the Broyden-updated Jacobian can stall where fresh ones do not: at 3 m/s (UVLM)
             # it stopped at 0.079 and MINPACK's LM from there reached 2e-15 in 136 evaluations
             progress("trim periodic: Broyden LM stalled, finishing with MINPACK LM")
-            z, r, it_p = levenberg_marquardt(res, z, scale, tol, max_evaluations)
+            z, r, it_p, jac = levenberg_marquardt(res, z, scale, tol, max_evaluations)
             it += it_p
         p = z[:3]
         last, _ = _last_wingbeat(model, _final_kin(kin0, p, f"trim at {speed:g} m/s", r),
@@ -228,11 +251,15 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
         x0 = _planar(last, 0).body_state()  # re-based at the origin
     residual = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else float("inf")
     kin = _final_kin(kin0, p, f"trim at {speed:g} m/s ({method}, {aero_model.name})", r)
+    periodic = method == "periodic"
     return TrimResult(speed=speed, aero=aero_model.name, method=method,
                       frequency_hz=float(p[0]), phi_mean_deg=math.degrees(p[1]),
                       alpha_mean_deg=math.degrees(p[2]), x0=x0, residual=residual,
                       converged=residual <= tol, iterations=it, kinematics=kin,
-                      residual_vector=r.tolist(), n_steps=n_steps)
+                      residual_vector=r.tolist(), n_steps=n_steps,
+                      unknowns=z.tolist() if periodic else None,
+                      jacobian=(jac / _per_unit(U)[:, None]).tolist()
+                      if periodic and jac is not None else None)
 
 
 def floquet_numeric(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel,

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 from insectdyn.errors import ParameterError
@@ -24,6 +24,9 @@ Stage = Callable[[str, str], None]
 Work = Callable[..., dict[str, Any]]
 """What a unit computes: ``work(model, task, progress=...)`` (default :func:`run_task`); on Dask
 a module-level function (or a ``functools.partial`` of one), so that it pickles."""
+Starts = Mapping[StudyTask, "StudyTask | dict[str, Any]"]
+"""Per task, what it starts from (``work(..., start=result)``): a finished result, or a task of
+the same batch, whose result it then waits for (:attr:`StudyTask.parent`)."""
 
 STAGE_TOPIC = "insectdyn-stage"
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
@@ -33,16 +36,26 @@ class SerialExecutor:
     """Tasks one after the other in this process."""
 
     def run(self, model: InsectModel, tasks: Sequence[StudyTask], stage: Stage,
-            work: Work = run_task) -> Iterator[tuple[StudyTask, dict[str, Any]]]:
+            work: Work = run_task, starts: Starts | None = None,
+            ) -> Iterator[tuple[StudyTask, dict[str, Any]]]:
+        """``tasks`` in their order, which puts a task after the task it starts from."""
+        done: dict[StudyTask, dict[str, Any]] = {}
         for task in tasks:
-            yield task, work(model, task, progress=lambda s, k=task.key: stage(k, s))
+            kw = {}
+            if starts and task in starts:
+                start = starts[task]
+                kw["start"] = done[start] if isinstance(start, StudyTask) else start
+            done[task] = work(model, task, progress=lambda s, k=task.key: stage(k, s), **kw)
+            yield task, done[task]
 
     def close(self) -> None:
         pass
 
 
-def _run_on_worker(model: InsectModel, task: StudyTask, work: Work) -> dict[str, Any]:
-    """A task on a Dask worker; its stages go to the client as worker events."""
+def _run_on_worker(model: InsectModel, task: StudyTask, work: Work,
+                   *start: dict[str, Any]) -> dict[str, Any]:
+    """A task on a Dask worker (``start``: its start's result, if any); its stages go to the
+    client as worker events."""
     from distributed import get_worker
 
     numba = sys.modules.get("numba")
@@ -50,7 +63,7 @@ def _run_on_worker(model: InsectModel, task: StudyTask, work: Work) -> dict[str,
         numba.set_num_threads(1)  # imported before the plugin set the variable; per thread
     worker = get_worker()
     return work(model, task, progress=lambda s: worker.log_event(
-        STAGE_TOPIC, {"key": task.key, "stage": s}))
+        STAGE_TOPIC, {"key": task.key, "stage": s}), **({"start": start[0]} if start else {}))
 
 
 def _numba_threads_plugin():
@@ -91,7 +104,10 @@ class DaskExecutor:
             self.client = Client(self.cluster)
 
     def run(self, model: InsectModel, tasks: Sequence[StudyTask], stage: Stage,
-            work: Work = run_task) -> Iterator[tuple[StudyTask, dict[str, Any]]]:
+            work: Work = run_task, starts: Starts | None = None,
+            ) -> Iterator[tuple[StudyTask, dict[str, Any]]]:
+        """``tasks`` submitted in their order (a task after the task it starts from, whose
+        future it takes: Dask runs it when that one is done)."""
         from distributed import as_completed
 
         if not tasks:
@@ -99,8 +115,15 @@ class DaskExecutor:
         self.client.subscribe_topic(STAGE_TOPIC,
                                     lambda event: stage(event[1]["key"], event[1]["stage"]))
         shared = self._scattered(model)
-        futures = {self.client.submit(_run_on_worker, shared, task, work, pure=False): task
-                   for task in tasks}
+        futures: dict = {}
+        of: dict[StudyTask, Any] = {}
+        for task in tasks:
+            start = (starts or {}).get(task)
+            args = () if start is None else (of[start] if isinstance(start, StudyTask)
+                                             else start,)
+            of[task] = self.client.submit(_run_on_worker, shared, task, work, *args,
+                                          pure=False)
+            futures[of[task]] = task
         try:
             for fut in as_completed(futures):
                 yield futures[fut], fut.result()

@@ -44,7 +44,7 @@ from insectdyn.study.frames import snapshot_frame
 from insectdyn.study.progress import StudyProgress
 from insectdyn.study.report import has_body, task_status
 from insectdyn.study.store import TaskStore, study_manifest, write_atomic
-from insectdyn.study.tasks import StudyTask, calibrated_preset
+from insectdyn.study.tasks import StudyTask, calibrated_preset, start_model
 from insectdyn.viz.figures import (
     PAPER_TABLE1,
     eigenvalue_map,
@@ -100,7 +100,8 @@ def study_tasks(aero: str, speeds: Sequence[float], quick: bool = False,
     if preset == "calibrated":
         preset = calibrated_preset(aero)
     lateral = None if dof is None else dof == 6
-    return [StudyTask(aero, float(s), steps, options, name, preset, lateral) for s in speeds]
+    return [StudyTask(aero, float(s), steps, options, name, preset, lateral, start_model(aero))
+            for s in speeds]
 
 
 @dataclass
@@ -143,15 +144,21 @@ def _compute(model: InsectModel, studies: Sequence[_ModelStudy],
              executor: SerialExecutor | DaskExecutor | None, progress: bool,
              desc: str) -> None:
     """Every unfinished task of ``studies`` in one batch on ``executor`` (default: serially
-    here), longest first, each stored in its model's folder as it finishes; ``run.json`` of
-    each folder counts its reused and computed tasks."""
+    here), longest first but each after the task it starts from (:attr:`StudyTask.parent`,
+    when that one is in the batch; a finished one gives its result), each stored in its
+    model's folder as it finishes; ``run.json`` of each folder counts its reused and computed
+    tasks."""
     owner = {t: s for s in studies for t in s.todo}  # a task is hashable, equal by value
-    todo = sorted(owner, key=_expected_cost, reverse=True)
+    done = {t: s.results[t.key] for s in studies for t in s.tasks if t.key in s.results}
+    starts = {t: p if p in owner else done[p]
+              for t in owner if (p := t.parent) is not None and (p in owner or p in done)}
+    todo = _parents_first(sorted(owner, key=_expected_cost, reverse=True), starts)
     total = sum(len(s.tasks) for s in studies)
     counts = [(len(s.tasks), len(s.todo)) for s in studies]
     bar = StudyProgress(total, total - len(todo), desc, enabled=progress)
     try:
-        for task, result in (executor or SerialExecutor()).run(model, todo, bar.stage):
+        for task, result in (executor or SerialExecutor()).run(model, todo, bar.stage,
+                                                               starts=starts):
             study = owner[task]
             study.results[task.key] = study.store.save(task, result)
             bar.done(task.key)
@@ -160,6 +167,19 @@ def _compute(model: InsectModel, studies: Sequence[_ModelStudy],
     for s, (n, computed) in zip(studies, counts, strict=True):
         write_atomic(s.out / "run.json",
                      json.dumps({"tasks": n, "reused": n - computed, "computed": computed}))
+
+
+def _parents_first(tasks: list[StudyTask], starts: dict) -> list[StudyTask]:
+    """``tasks`` in their order, except that a task it starts from (a task of ``starts``)
+    goes just before it."""
+    out: list[StudyTask] = []
+    for t in tasks:
+        p = starts.get(t)
+        if isinstance(p, StudyTask) and p not in out:
+            out.append(p)
+        if t not in out:
+            out.append(t)
+    return out
 
 
 def _finish_study(model: InsectModel, study: _ModelStudy) -> dict[str, Any]:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 from insectdyn.aero import AeroModel, model_class
@@ -37,7 +37,8 @@ class StudyTask:
     ``"calibrated-qs"``; ``lateral``: also the six-degree-of-freedom analysis (8×8 A⁺ and
     monodromy with the lateral modes, :func:`insectdyn.flight.lateral.stability6`); ``None``
     (the default) is the model's default, :func:`lateral_by_default` (the models with a
-    CasADi form only)."""
+    CasADi form only); ``start``: the model whose periodic trim at the same speed starts this
+    task's (:attr:`parent`, :func:`run_task`), :func:`start_model` for the study's tasks."""
 
     aero: str
     speed: float
@@ -46,6 +47,7 @@ class StudyTask:
     resolution: str = "default"
     preset: str = "default"
     lateral: bool | None = None
+    start: str | None = None
 
     def __post_init__(self) -> None:
         if self.lateral is None:
@@ -70,7 +72,17 @@ class StudyTask:
             d.pop("preset")
         if not self.lateral:  # ... and before the lateral analysis
             d.pop("lateral")
+        if self.start is None:  # ... and before warm starts
+            d.pop("start")
         return d
+
+    @property
+    def parent(self) -> StudyTask | None:
+        """The task of the ``start`` model at the same speed and resolution, whose trim starts
+        this one's; None without a ``start``."""
+        if self.start is None:
+            return None
+        return replace(self, aero=self.start, start=None, lateral=self.lateral)
 
     def aero_model(self, model: InsectModel) -> str | AeroModel:
         """The aerodynamic model the solvers get: the registered name at the class's defaults,
@@ -97,6 +109,18 @@ def lateral_by_default(aero: str) -> bool:
     return model_class(aero).has_casadi_form
 
 
+def start_model(aero: str) -> str | None:
+    """The model whose trim starts the trim of ``aero`` in the study: a model with a body
+    trimmed by simulation (``uvlm+body``) starts from its wings' (``uvlm``) periodic trim at
+    the same speed, its unknowns and Jacobian (:func:`insectdyn.flight.trim`'s ``initial``):
+    at 1 m/s 20 residual evaluations instead of the 36 of the averaged-trim path; models
+    with a CasADi form start from their kinematics."""
+    wings = aero.split("+")[0]
+    if "+" not in aero or model_class(aero).has_casadi_form or model_class(wings).has_casadi_form:
+        return None
+    return wings
+
+
 def calibrated_preset(aero: str) -> str:
     """The calibrated preset of a model: its wings' (``calibrated-qs`` for ``qs`` and
     ``qs+body``), so that a with-body model starts from its wings' fit and the body's effect is
@@ -104,9 +128,14 @@ def calibrated_preset(aero: str) -> str:
     return f"calibrated-{aero.split('+')[0]}"
 
 
-def run_task(model: InsectModel, task: StudyTask,
-             progress: Progress = no_progress) -> dict[str, Any]:
+def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progress,
+             start: dict[str, Any] | None = None) -> dict[str, Any]:
     """Trim, cycle-averaged stability and Floquet analysis of one task.
+
+    A task with a ``start`` model begins its periodic trim at that model's converged periodic
+    trim (``start``: the result of :attr:`StudyTask.parent`, else that trim is computed here;
+    the same numbers either way, so that a task stays a function of its inputs); without one
+    (the parent's trim failed) it starts as any other.
 
     When the periodic-orbit trim does not converge or fails (it happens with the UVLM at some
     speeds), the task records that trim and its residual (or its error), then falls back to the
@@ -125,9 +154,10 @@ def run_task(model: InsectModel, task: StudyTask,
         out["preset"] = task.preset
     stage = "periodic trim"
     try:
+        initial = _start_trim(model, task, start, progress)
         try:
             tr = trim(model, speed, aero=aero, n_steps=n_steps, kinematics=kin,
-                      progress=progress)
+                      progress=progress, initial=initial)
         except _FAILED as exc:
             out["periodic_trim_failed"] = {**no_trim(), "error": _why(exc)}
             out["error"] = f"periodic trim failed ({_why(exc)})"
@@ -160,6 +190,30 @@ def run_task(model: InsectModel, task: StudyTask,
         why = _why(exc) if stage == "periodic trim" else f"{stage} failed ({_why(exc)})"
         out["error"] = "; ".join(filter(None, [out.get("error"), why]))
     return out
+
+
+def _start_trim(model: InsectModel, task: StudyTask, start: dict[str, Any] | None,
+                progress: Progress) -> TrimResult | None:
+    """The converged periodic trim of ``task.parent`` (from its result ``start``, or computed),
+    or None."""
+    parent = task.parent
+    if parent is None:
+        return None
+    if start is None:
+        progress(f"trim: the {parent.aero} trim this one starts from")
+        kin = (None if parent.preset == "default" else
+               kinematics_preset(parent.speed, model.geometry.planform.r2, parent.preset))
+        try:
+            tr = trim(model, parent.speed, aero=parent.aero_model(model), n_steps=parent.n_steps,
+                      kinematics=kin, progress=progress)
+        except _FAILED:
+            return None
+        start = {"trim": tr.to_dict()}
+    found = start.get("trim") or {}
+    if not (found.get("converged") and found.get("method") == "periodic"
+            and found.get("jacobian") is not None and "periodic_trim_failed" not in start):
+        return None
+    return TrimResult.from_dict(found)
 
 
 def run_lateral(model: InsectModel, task: StudyTask, tr: TrimResult,
@@ -196,4 +250,5 @@ def no_trim() -> dict[str, Any]:
             "residual": math.inf, "converged": False, "method": "failed"}
 
 
-__all__ = ["StudyTask", "lateral_by_default", "no_trim", "run_lateral", "run_task"]
+__all__ = ["StudyTask", "lateral_by_default", "no_trim", "run_lateral", "run_task",
+           "start_model"]

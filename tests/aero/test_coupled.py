@@ -310,6 +310,37 @@ def test_wake_stays_outside_the_body(marched):
     assert np.all(phi < 0.5)
 
 
+def test_push_out_is_continuous_and_leaves_the_far_wake():
+    """The push-out along lines through the surface of an ellipsoid (a = 20, b = c = 4 mm,
+    offset δ = the median panel diameter), at the nose, the side and near the tail: every point
+    ends outside (exact solid-angle test); the pushed position is continuous along the line
+    (no step larger than 3 times the points' spacing, where the old push jumped by δ at the
+    surface); points beyond δ stay where they are; points up to δ/2 inside end 0.2-0.55 δ
+    outside (soft distance: δ/2 on the flat side, 0.2-0.4 δ where the surface curves, at the
+    nose and the tail)."""
+    from insectdyn.aero.coupled import BodyCoupling, _soft_surface  # noqa: PLC0415
+    from insectdyn.aero.mesh import ellipsoid  # noqa: PLC0415
+    from insectdyn.aero.panel import PanelBody  # noqa: PLC0415
+
+    mesh = ellipsoid(0.02, 0.004, 0.004, 24, 16)
+    delta = float(np.median(mesh.diameters))
+    c = BodyCoupling(PanelBody(mesh), 1.2, 8, 0.05, delta)
+    c.pose = (np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    s = np.linspace(-1.5 * delta, 2.5 * delta, 801)
+    for k in (3, mesh.n_panels // 2 + 5, mesh.n_panels - 40):
+        x = mesh.centroids[k] + s[:, None] * mesh.normals[k]
+        y = c.push_out(x.copy())
+        assert not c.inside(y).any()
+        steps = np.linalg.norm(np.diff(y, axis=0), axis=1)
+        assert steps.max() < 3 * (s[1] - s[0])
+        d = _soft_surface(x, mesh.centroids, mesh.normals, delta * delta)[0]
+        far = d > delta
+        assert far.any() and np.abs(y[far] - x[far]).max() < 1e-15
+        inner = c.inside(x) & (s > -0.5 * delta)
+        d_new = _soft_surface(y[inner], mesh.centroids, mesh.normals, delta * delta)[0]
+        assert np.all((d_new > 0.2 * delta) & (d_new < 0.55 * delta))
+
+
 def test_bad_input(hawkmoth):
     from insectdyn.errors import ParameterError  # noqa: PLC0415
 

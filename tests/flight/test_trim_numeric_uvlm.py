@@ -48,7 +48,7 @@ def test_levenberg_marquardt_solves_ill_conditioned_system_and_counts_all_evalua
 
     res = _Counted(f)
     z0 = root + np.array([0.5, 0.01, -0.01])
-    z, r, n = levenberg_marquardt(res, z0, np.array([1.0, 0.1, 0.1]), 1e-12, 50)
+    z, r, n, _ = levenberg_marquardt(res, z0, np.array([1.0, 0.1, 0.1]), 1e-12, 50)
     assert np.max(np.abs(r)) <= 1e-12
     assert np.allclose(z, root, atol=1e-8)
     assert n == res.n
@@ -71,13 +71,37 @@ def test_broyden_levenberg_marquardt_solves_ill_conditioned_system_in_fewer_eval
     f, root = _ill_conditioned()
     z0 = root + np.array([0.5, 0.01, -0.01])
     res = _Counted(f)
-    z, r, n = broyden_levenberg_marquardt(res, z0, np.array([1.0, 0.1, 0.1]), 1e-12, 50)
+    z, r, n, _ = broyden_levenberg_marquardt(res, z0, np.array([1.0, 0.1, 0.1]), 1e-12, 50)
     assert np.max(np.abs(r)) <= 1e-12
     assert np.allclose(z, root, atol=1e-8)
     assert n == res.n
     ref = _Counted(f)
     levenberg_marquardt(ref, z0, np.array([1.0, 0.1, 0.1]), 1e-12, 50)
     assert n < ref.n
+
+
+def test_broyden_levenberg_marquardt_starts_from_a_neighbouring_problems_jacobian():
+    """The Jacobian a solve ends with starts the solve of a neighbouring problem (the root
+    moved by 1 %, as the body moves the wings-only trim): the same root to 1e-12 without the
+    first difference Jacobian, in fewer evaluations than a cold start from the same point."""
+    f, root = _ill_conditioned()
+    first = broyden_levenberg_marquardt(f, root + np.array([0.5, 0.01, -0.01]),
+                                        np.array([1.0, 0.1, 0.1]), 1e-12, 50)
+    assert first.jacobian is not None and first.jacobian.shape == (3, 3)
+    shift = 0.01 * np.abs(root) + 0.01
+
+    def g(z):
+        return f(z - shift)
+
+    warm, cold = _Counted(g), _Counted(g)
+    z, r, n, _ = broyden_levenberg_marquardt(warm, first.z, np.array([1.0, 0.1, 0.1]), 1e-12,
+                                             50, jacobian=first.jacobian)
+    assert np.max(np.abs(r)) <= 1e-12 and np.allclose(z, root + shift, atol=1e-8)
+    *_, n_cold, _ = broyden_levenberg_marquardt(cold, first.z, np.array([1.0, 0.1, 0.1]), 1e-12,
+                                                50)
+    assert n == warm.n and n < n_cold
+    with pytest.raises(ValueError, match="jacobian"):
+        broyden_levenberg_marquardt(g, first.z, np.ones(3), 1e-12, 50, jacobian=np.eye(2))
 
 
 def test_broyden_levenberg_marquardt_treats_rejected_steps_as_failed_steps():
@@ -90,7 +114,7 @@ def test_broyden_levenberg_marquardt_treats_rejected_steps_as_failed_steps():
         return np.array([z[0] ** 3 - 1.0, z[1] + z[0]])
 
     res = _Counted(f)
-    z, r, n = broyden_levenberg_marquardt(res, np.array([0.2, 0.0]), np.ones(2), 1e-12, 100)
+    z, r, n, _ = broyden_levenberg_marquardt(res, np.array([0.2, 0.0]), np.ones(2), 1e-12, 100)
     assert np.max(np.abs(r)) <= 1e-12 and np.allclose(z, [1.0, -1.0], atol=1e-10)
     assert n == res.n
 

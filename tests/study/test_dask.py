@@ -1,8 +1,9 @@
 """Scale-out (issue 13, item 5): the study on a Dask LocalCluster of 2 worker processes gives
-the serial run's results.json byte for byte (and a body task its serial result, although the
-workers run with one BLAS thread); without Dask, --workers says how to install it."""
+the serial run's results.json byte for byte (and a body task its serial result to round-off,
+although the workers run with one BLAS thread); without Dask, --workers says how to install it."""
 
 import json
+import math
 import sys
 
 import pytest
@@ -41,6 +42,9 @@ def test_dask_two_workers_equal_serial(qs_reference, tmp_path, hawkmoth):
             reproduce.StudyProgress = real
         body_task = StudyTask("qs+body", 1.0)
         [(_, on_worker)] = list(executor.run(hawkmoth, [body_task], lambda key, stage: None))
+        pair, starts = _starts_case()
+        started = dict(executor.run(hawkmoth, pair, lambda key, stage: None, _echo_start,
+                                    starts))
         # the sensitivity units (another work function) on the workers: the serial numbers
         tasks = reproduce.study_tasks("qs", [0.0, 1.0])
         results = summary["tasks"][:2]
@@ -48,7 +52,24 @@ def test_dask_two_workers_equal_serial(qs_reference, tmp_path, hawkmoth):
                                 executor)
     finally:
         executor.close()
-    assert json.dumps(on_worker) == json.dumps(run_task(hawkmoth, body_task))
+    # the body task's numbers to 1e-12 of the largest of their section (e.g. stability6):
+    # the lateral-longitudinal cross derivatives, zero by symmetry, are round-off (1e-23 N s
+    # and below) with other bits in another process (seen: X_p 1.2e-38 there, 8.1e-39 here)
+    here, there = _leaves(run_task(hawkmoth, body_task), ""), _leaves(on_worker, "")
+    assert there.keys() == here.keys()
+    size: dict[str, float] = {}
+    for path, value in here.items():
+        if isinstance(value, float) and math.isfinite(value):
+            group = path.split("/")[1]
+            size[group] = max(size.get(group, 0.0), abs(value))
+    for path, value in there.items():
+        if isinstance(value, float) and math.isfinite(value):
+            scale = 1e-12 * size[path.split("/")[1]]
+            assert value == pytest.approx(here[path], rel=1e-12, abs=scale), path
+        else:
+            assert value == here[path], path
+    assert {t.key: r["start"] for t, r in started.items()} == {
+        "qs_1.00": None, "qs+body_1.00": "qs_1.00", "qs+body_2.00": "stored"}
     serial = run_sensitivity(hawkmoth, tmp_path / "serial_sens", tasks, results, False)
     assert json.dumps(units) == json.dumps(serial) and len(units[1]["rows"]) > 0
     assert summary["run"] == {"tasks": 3, "reused": 0, "computed": 3}
@@ -57,6 +78,39 @@ def test_dask_two_workers_equal_serial(qs_reference, tmp_path, hawkmoth):
     # the workers' stages reached the client's bar
     assert any(stage.startswith("trim periodic: ") and "residual" in stage
                for _, stage in stages)
+
+
+def _leaves(x, path: str) -> dict:
+    """The leaves of a JSON-like result by path."""
+    if isinstance(x, dict):
+        return {k: v for key, item in x.items() for k, v in _leaves(item, f"{path}/{key}").items()}
+    if isinstance(x, list):
+        return {k: v for i, item in enumerate(x) for k, v in _leaves(item, f"{path}[{i}]").items()}
+    return {path: x}
+
+
+def _starts_case():
+    """Three tasks and their starts: one from a task of the batch, one from a stored result."""
+    parent, child, other = StudyTask("qs", 1.0), StudyTask("qs+body", 1.0), StudyTask(
+        "qs+body", 2.0)
+    return [parent, child, other], {child: parent, other: {"key": "stored"}}
+
+
+def _echo_start(model, task, progress, start=None):
+    """A work function that says what it started from (cloudpickle sends it by value)."""
+    return {"key": task.key, "start": None if start is None else start["key"]}
+
+
+def test_serial_executor_passes_each_task_its_start(hawkmoth):
+    """A task that starts from a task of the batch gets that task's result, one that starts
+    from a stored result gets it (the Dask executor likewise, in the test above)."""
+    from insectdyn.study.executor import SerialExecutor
+
+    tasks, starts = _starts_case()
+    got = dict(SerialExecutor().run(hawkmoth, tasks, lambda key, stage: None, _echo_start,
+                                    starts))
+    assert {t.key: r["start"] for t, r in got.items()} == {
+        "qs_1.00": None, "qs+body_1.00": "qs_1.00", "qs+body_2.00": "stored"}
 
 
 def test_workers_without_dask_say_how_to_install(monkeypatch, capsys):
@@ -95,3 +149,4 @@ def test_cli_workers_takes_a_count_or_auto(capsys):
         main(["reproduce", "--workers", "many"])
     assert exc.value.code == 2
     assert "a worker count or auto" in capsys.readouterr().err
+

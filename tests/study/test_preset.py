@@ -12,7 +12,8 @@ from insectdyn.study.tasks import StudyTask, run_task
 def test_task_trims_with_its_preset(monkeypatch):
     seen = {}
 
-    def fake_trim(model, speed, aero, n_steps, kinematics, progress, method="periodic"):
+    def fake_trim(model, speed, aero, n_steps, kinematics, progress, method="periodic",
+                  initial=None):
         seen["kin"] = kinematics
         raise ConvergenceError("stop here")  # run_task records it and returns
 

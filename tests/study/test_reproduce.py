@@ -108,9 +108,9 @@ def test_paper_study_sends_every_unfinished_task_in_one_batch(tmp_path, hawkmoth
         def __init__(self):
             self.batches = []
 
-        def run(self, model, tasks, stage, work=run_task):
+        def run(self, model, tasks, stage, work=run_task, starts=None):
             self.batches.append([t.key for t in tasks])
-            yield from super().run(model, tasks, stage, work)
+            yield from super().run(model, tasks, stage, work, starts)
 
     ex = Recording()
     reproduce.run_paper_study(hawkmoth, tmp_path, ["qs", "qs+body"], [1.0, 2.0], quick=True,
