@@ -117,12 +117,14 @@ class DaskExecutor:
         shared = self._scattered(model)
         futures: dict = {}
         of: dict[StudyTask, Any] = {}
-        for task in tasks:
+        for i, task in enumerate(tasks):
             start = (starts or {}).get(task)
             args = () if start is None else (of[start] if isinstance(start, StudyTask)
                                              else start,)
+            # the given order as priority: without it the scheduler ran tasks submitted later
+            # first (seen: the uvlm tasks at 0 and 1 m/s before the one at 2 m/s)
             of[task] = self.client.submit(_run_on_worker, shared, task, work, *args,
-                                          pure=False)
+                                          pure=False, priority=len(tasks) - i)
             futures[of[task]] = task
         try:
             for fut in as_completed(futures):

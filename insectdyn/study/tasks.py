@@ -132,10 +132,11 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
              start: dict[str, Any] | None = None) -> dict[str, Any]:
     """Trim, cycle-averaged stability and Floquet analysis of one task.
 
-    A task with a ``start`` model begins its periodic trim at that model's converged periodic
-    trim (``start``: the result of :attr:`StudyTask.parent`, else that trim is computed here;
-    the same numbers either way, so that a task stays a function of its inputs); without one
-    (the parent's trim failed) it starts as any other.
+    A task with a ``start`` model begins its periodic trim at that model's periodic trim
+    (``start``: the result of :attr:`StudyTask.parent`, else that trim is computed here; the
+    same numbers either way, so that a task stays a function of its inputs), converged or the
+    best iterate of its solve, with its Jacobian; where there is none (the parent's solve
+    failed outright) it starts as any other.
 
     When the periodic-orbit trim does not converge or fails (it happens with the UVLM at some
     speeds), the task records that trim and its residual (or its error), then falls back to the
@@ -194,8 +195,8 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
 
 def _start_trim(model: InsectModel, task: StudyTask, start: dict[str, Any] | None,
                 progress: Progress) -> TrimResult | None:
-    """The converged periodic trim of ``task.parent`` (from its result ``start``, or computed),
-    or None."""
+    """The periodic trim of ``task.parent`` (from its result ``start``, or computed) with its
+    unknowns and Jacobian, converged or the solve's best iterate, or None."""
     parent = task.parent
     if parent is None:
         return None
@@ -209,9 +210,10 @@ def _start_trim(model: InsectModel, task: StudyTask, start: dict[str, Any] | Non
         except _FAILED:
             return None
         start = {"trim": tr.to_dict()}
-    found = start.get("trim") or {}
-    if not (found.get("converged") and found.get("method") == "periodic"
-            and found.get("jacobian") is not None and "periodic_trim_failed" not in start):
+    # the converged periodic trim, else the best iterate of a periodic solve that did not
+    # converge (no Jacobian kept where its solve failed outright)
+    found = start.get("periodic_trim_failed") or start.get("trim") or {}
+    if not (found.get("method") == "periodic" and found.get("jacobian") is not None):
         return None
     return TrimResult.from_dict(found)
 

@@ -1,0 +1,77 @@
+"""The study's uvlm+body tasks start from the uvlm trim at the same speed (issue 13: warm starts
+from the wings-only trim): which tasks start from which, in which order they run, and what a
+parent's result gives the child's trim. The trims themselves: tests/flight (the solver from a
+neighbouring problem's Jacobian) and the measurements in docs/validation.md."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from insectdyn.flight.trim import trim
+from insectdyn.study.reproduce import _parents_first, study_tasks
+from insectdyn.study.tasks import StudyTask, _start_trim, start_model
+
+
+def test_body_models_trimmed_by_simulation_start_from_their_wings():
+    assert start_model("uvlm+body") == "uvlm"
+    assert start_model("uvlm") is None and start_model("qs+body") is None
+    assert start_model("qs") is None
+    for quick in (False, True):
+        child, parent = study_tasks("uvlm+body", [2.0], quick)[0], study_tasks("uvlm", [2.0],
+                                                                               quick)[0]
+        assert child.parent == parent and child.spec()["start"] == "uvlm"
+        assert "start" not in parent.spec() and parent.key == "uvlm_2.00" + (
+            "_quick" if quick else "")
+
+
+def test_a_task_runs_after_the_task_it_starts_from():
+    """Longest first, except that a parent goes just before its child."""
+    c4, c2 = StudyTask("uvlm+body", 4.0, start="uvlm"), StudyTask("uvlm+body", 2.0,
+                                                                  start="uvlm")
+    p4, p2, q = c4.parent, c2.parent, StudyTask("qs", 1.0)
+    order = _parents_first([c4, c2, p4, p2, q], {c4: p4, c2: p2})
+    assert order == [p4, c4, p2, c2, q]
+    # a parent finished earlier (its result given) changes nothing in the order
+    assert _parents_first([c4, q], {c4: {"trim": {}}}) == [c4, q]
+
+
+def test_the_childs_start_is_the_parents_periodic_trim_converged_or_best(hawkmoth):
+    """A converged periodic trim with its unknowns and Jacobian starts the child; a periodic
+    solve that did not converge gives its best iterate; an averaged trim or one without a
+    Jacobian (CasADi trims keep none) gives no start; a task without a start model none."""
+    tr = trim(hawkmoth, 1.0, aero="qs", n_steps=40).to_dict()
+    assert tr["jacobian"] is None
+    kept = {**tr, "unknowns": [1.0] * 7, "jacobian": np.eye(7).tolist()}
+    child = StudyTask("uvlm+body", 1.0, start="uvlm")
+    got = _start_trim(hawkmoth, child, {"trim": kept}, lambda s: None)
+    assert got.unknowns == [1.0] * 7 and got.jacobian == np.eye(7).tolist()
+    best = {**kept, "converged": False, "unknowns": [2.0] * 7}
+    averaged = {**tr, "method": "averaged"}
+    got = _start_trim(hawkmoth, child, {"periodic_trim_failed": best, "trim": averaged},
+                      lambda s: None)
+    assert got.unknowns == [2.0] * 7 and not got.converged
+    assert _start_trim(hawkmoth, child, {"trim": tr}, lambda s: None) is None
+    assert _start_trim(hawkmoth, child, {"trim": averaged}, lambda s: None) is None
+    assert _start_trim(hawkmoth, StudyTask("uvlm", 1.0), {"trim": kept}, lambda s: None) is None
+
+
+def test_trim_refuses_a_start_for_models_trimmed_by_casadi(hawkmoth):
+    from insectdyn.errors import ParameterError
+
+    start = trim(hawkmoth, 1.0, aero="qs")
+    with pytest.raises(ParameterError, match="initial"):
+        trim(hawkmoth, 1.0, aero="qs", initial=start)
+
+
+@pytest.mark.slow
+def test_a_child_gives_the_same_numbers_from_its_parents_result_or_its_own_parent_trim(hawkmoth):
+    """At the quick resolution, 2 m/s: the uvlm+body task from the uvlm task's result and the
+    same task computing that trim itself give the same result, bit for bit (a task stays a
+    function of its inputs, so that a resumed run or another executor does not change it)."""
+    from insectdyn.study.tasks import run_task
+
+    parent, child = (study_tasks(a, [2.0], quick=True)[0] for a in ("uvlm", "uvlm+body"))
+    given = run_task(hawkmoth, child, start=run_task(hawkmoth, parent))
+    assert given["trim"]["converged"] and given["trim"]["method"] == "periodic"
+    assert given == run_task(hawkmoth, child)
