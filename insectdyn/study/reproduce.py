@@ -57,12 +57,12 @@ SPEEDS = (0.0, 1.0, 2.0, 3.0, 4.0)
 PAPER_MODELS = ("qs", "qs+body", "uvlm", "uvlm+body")
 DEFAULT_MODELS = ("qs", "qs+body", "uvlm")
 """What ``insectdyn reproduce`` runs without ``--aero``: the paper's models less ``uvlm+body``
-(``--aero uvlm+body`` runs it; the tables mark its rows when it is not run). With its default
-ring fade its periodic trims converge at the default resolution at 1, 2 and 3 m/s (tasks of
-about 1, 2 and 12 minutes, the last after 357 evaluations); at 4 m/s the solve fails (13
-minutes) and in hover only the averaged trim converges (10 minutes): 24 minutes on 2 loaded cores
-for five rows, two of them marked (docs/validation.md, "The paper's study with
-`uvlm+body`")."""
+(``--aero uvlm uvlm+body`` runs it; the tables mark its rows when it is not run). Its tasks
+start from the ``uvlm`` trim at their speed (:func:`~insectdyn.study.tasks.start_model`); its
+periodic trims converge at the default resolution at 0-3 m/s (tasks of 1-5 minutes after
+their ``uvlm`` parent), not at 4 m/s (15 minutes to fail): the ten tasks took 18 minutes on 2
+idle cores, more than the rest of the study together (docs/validation.md, "The paper's study
+with `uvlm+body`")."""
 
 QUICK_OPTIONS = {"nc": 2, "ns": 4}
 """``--quick``: the model options a coarse run passes where the model's class takes them (the
