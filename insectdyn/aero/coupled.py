@@ -39,9 +39,9 @@ half model) and the body doublets μ; the body sources are known, σ = n·v_b (e
   panel diameter, so that the panels resolve the pushed filament's field) or inside it is
   pushed out along a continuous soft normal to a distance δ·:func:`push_profile` of its soft
   signed distance (from inside: about δ/2), continuous in the vertex so that the trims'
-  residual is (:meth:`BodyCoupling.push_out`); the vertices found inside are counted in
-  :attr:`BodyCoupling.n_pushed`, and a vertex the exact test still finds inside is pushed along
-  its nearest panel's normal, at most three times, else the step is rejected
+  residual is (:meth:`BodyCoupling.push_out`); the vertices of that band found inside are
+  counted in :attr:`BodyCoupling.n_pushed`, and a vertex the exact test still finds inside is
+  pushed along its nearest panel's normal, at most three times, else the step is rejected
   (:class:`~insectdyn.errors.StepRejected`).
 - Wing-body junction: the hinge sits at the side of the thorax (half the local radius from
   the symmetry plane, inside the body) and the rigid wing's root lobe passes through the body
@@ -881,7 +881,6 @@ class BodyCoupling:
         xb = self.to_body(x)
         m = self.body.mesh
         delta = self.push_offset
-        self.n_pushed += int(np.count_nonzero(self.inside(xb)))
         # the body's box widened by 3δ: the soft distance, a mean of plane distances, can be
         # below δ a little beyond the box widened by δ (at the nose's triangle fan)
         near = np.flatnonzero(np.all((xb > m.vertices.min(axis=0) - 3 * delta)
@@ -891,6 +890,7 @@ class BodyCoupling:
                                    self._ell2)
             move = d < delta
             k = near[move]
+            self.n_pushed += int(np.count_nonzero(self.inside(xb[k])))  # inside, before
             xb[k] += ((delta * push_profile(d[move] / delta) - d[move])[:, None] * nrm[move])
         for _ in range(3):
             bad = np.flatnonzero(self.inside(xb))

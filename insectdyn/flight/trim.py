@@ -72,6 +72,8 @@ def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
                                  "is trimmed by CasADi from its kinematics")
         return trim_casadi(model, speed, resolved, method, kinematics, n_steps, tol, max_iter,
                            progress)
+    if initial is not None and kinematics is not None:
+        raise ParameterError("kinematics and initial: give one (initial carries its kinematics)")
     if initial is None:
         progress("trim: quasi-steady start")
         initial = trim_casadi(model, speed, resolve_aero("qs", model), "periodic", kinematics,

@@ -221,18 +221,19 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
     p0 = initial.parameters
     U = reference_scales(model, kin0).U
     scale_p = np.array([0.05 * p0[0], 0.1, 0.1])
-    z, jac, it = None, None, 0
+    jac = None
     if _warm_start(initial, method):
-        z = np.array(initial.unknowns, float)
+        z, it = np.array(initial.unknowns, float), 0
         jac = _per_unit(U)[:, None] * np.array(initial.jacobian, float)
         progress("trim periodic: from the given periodic trim and its Jacobian")
     else:
         z, r, it = _averaged_solve(model, aero, aero_model, speed, kin0, p0, n_steps, warmup,
                                    tol, max_evaluations, progress)
     p, x0 = z[:3], BodyState.longitudinal(speed, 0.0, 0.0, kin0.body_angle)
-    if method == "periodic":  # from the averaged trim, with the initial trim's body state
+    if method == "periodic":
         res = _reported(_periodic_residual(model, kin0, aero_model, speed, U, n_steps, warmup),
                         "periodic", progress)
+        # the given trim's unknowns, or the averaged trim with the initial trim's body state
         z0 = z if jac is not None else np.concatenate([p, list(initial.x0.planar_state())])
         scale = np.concatenate([scale_p, [0.1 * U, 0.1 * U, 0.1 * p0[0], 0.1]])
         z, r, it_p, jac = broyden_levenberg_marquardt(res, z0, scale, tol, max_evaluations,

@@ -20,6 +20,7 @@ from insectdyn.flight.results import Progress, TrimResult, check_speed, no_progr
 from insectdyn.flight.stability import floquet, stability
 from insectdyn.flight.trim import trim
 from insectdyn.kinematics.presets import kinematics_preset
+from insectdyn.kinematics.wing import WingKinematics
 from insectdyn.model.urdf import InsectModel
 
 
@@ -82,7 +83,7 @@ class StudyTask:
         this one's; None without a ``start``."""
         if self.start is None:
             return None
-        return replace(self, aero=self.start, start=None, lateral=self.lateral)
+        return replace(self, aero=self.start, start=None)
 
     def aero_model(self, model: InsectModel) -> str | AeroModel:
         """The aerodynamic model the solvers get: the registered name at the class's defaults,
@@ -113,7 +114,7 @@ def start_model(aero: str) -> str | None:
     """The model whose trim starts the trim of ``aero`` in the study: a model with a body
     trimmed by simulation (``uvlm+body``) starts from its wings' (``uvlm``) periodic trim at
     the same speed, its unknowns and Jacobian (:func:`insectdyn.flight.trim`'s ``initial``):
-    at 1 m/s 20 residual evaluations instead of the 36 of the averaged-trim path; models
+    at 1 m/s 20 residual evaluations instead of the 32 of the averaged-trim path; models
     with a CasADi form start from their kinematics."""
     wings = aero.split("+")[0]
     if "+" not in aero or model_class(aero).has_casadi_form or model_class(wings).has_casadi_form:
@@ -155,10 +156,12 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
         out["preset"] = task.preset
     stage = "periodic trim"
     try:
-        initial = _start_trim(model, task, start, progress)
+        initial = _start_trim(model, task, start, kin, progress)
         try:
-            tr = trim(model, speed, aero=aero, n_steps=n_steps, kinematics=kin,
-                      progress=progress, initial=initial)
+            # a start carries its kinematics (the same preset's, trimmed)
+            tr = trim(model, speed, aero=aero, n_steps=n_steps,
+                      kinematics=kin if initial is None else None, progress=progress,
+                      initial=initial)
         except _FAILED as exc:
             out["periodic_trim_failed"] = {**no_trim(), "error": _why(exc)}
             out["error"] = f"periodic trim failed ({_why(exc)})"
@@ -194,16 +197,15 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
 
 
 def _start_trim(model: InsectModel, task: StudyTask, start: dict[str, Any] | None,
-                progress: Progress) -> TrimResult | None:
-    """The periodic trim of ``task.parent`` (from its result ``start``, or computed) with its
-    unknowns and Jacobian, converged or the solve's best iterate, or None."""
+                kin: WingKinematics | None, progress: Progress) -> TrimResult | None:
+    """The periodic trim of ``task.parent`` (from its result ``start``, or computed with the
+    task's kinematics preset ``kin``, which the parent shares) with its unknowns and Jacobian,
+    converged or the solve's best iterate, or None."""
     parent = task.parent
     if parent is None:
         return None
     if start is None:
         progress(f"trim: the {parent.aero} trim this one starts from")
-        kin = (None if parent.preset == "default" else
-               kinematics_preset(parent.speed, model.geometry.planform.r2, parent.preset))
         try:
             tr = trim(model, parent.speed, aero=parent.aero_model(model), n_steps=parent.n_steps,
                       kinematics=kin, progress=progress)

@@ -44,16 +44,17 @@ def test_the_childs_start_is_the_parents_periodic_trim_converged_or_best(hawkmot
     assert tr["jacobian"] is None
     kept = {**tr, "unknowns": [1.0] * 7, "jacobian": np.eye(7).tolist()}
     child = StudyTask("uvlm+body", 1.0, start="uvlm")
-    got = _start_trim(hawkmoth, child, {"trim": kept}, lambda s: None)
+    got = _start_trim(hawkmoth, child, {"trim": kept}, None, lambda s: None)
     assert got.unknowns == [1.0] * 7 and got.jacobian == np.eye(7).tolist()
     best = {**kept, "converged": False, "unknowns": [2.0] * 7}
     averaged = {**tr, "method": "averaged"}
-    got = _start_trim(hawkmoth, child, {"periodic_trim_failed": best, "trim": averaged},
+    got = _start_trim(hawkmoth, child, {"periodic_trim_failed": best, "trim": averaged}, None,
                       lambda s: None)
     assert got.unknowns == [2.0] * 7 and not got.converged
-    assert _start_trim(hawkmoth, child, {"trim": tr}, lambda s: None) is None
-    assert _start_trim(hawkmoth, child, {"trim": averaged}, lambda s: None) is None
-    assert _start_trim(hawkmoth, StudyTask("uvlm", 1.0), {"trim": kept}, lambda s: None) is None
+    assert _start_trim(hawkmoth, child, {"trim": tr}, None, lambda s: None) is None
+    assert _start_trim(hawkmoth, child, {"trim": averaged}, None, lambda s: None) is None
+    assert _start_trim(hawkmoth, StudyTask("uvlm", 1.0), {"trim": kept}, None,
+                       lambda s: None) is None
 
 
 def test_trim_refuses_a_start_for_models_trimmed_by_casadi(hawkmoth):
@@ -62,16 +63,26 @@ def test_trim_refuses_a_start_for_models_trimmed_by_casadi(hawkmoth):
     start = trim(hawkmoth, 1.0, aero="qs")
     with pytest.raises(ParameterError, match="initial"):
         trim(hawkmoth, 1.0, aero="qs", initial=start)
+    with pytest.raises(ParameterError, match="kinematics and initial"):
+        trim(hawkmoth, 1.0, aero="uvlm", initial=start, kinematics=start.kinematics)
 
 
 @pytest.mark.slow
 def test_a_child_gives_the_same_numbers_from_its_parents_result_or_its_own_parent_trim(hawkmoth):
     """At the quick resolution, 2 m/s: the uvlm+body task from the uvlm task's result and the
     same task computing that trim itself give the same result, bit for bit (a task stays a
-    function of its inputs, so that a resumed run or another executor does not change it)."""
+    function of its inputs, so that a resumed run or another executor does not change it), and
+    the orbit the cold path finds."""
     from insectdyn.study.tasks import run_task
 
     parent, child = (study_tasks(a, [2.0], quick=True)[0] for a in ("uvlm", "uvlm+body"))
     given = run_task(hawkmoth, child, start=run_task(hawkmoth, parent))
     assert given["trim"]["converged"] and given["trim"]["method"] == "periodic"
     assert given == run_task(hawkmoth, child)
+    # the same orbit as the cold path (quasi-steady start, averaged trim, then periodic):
+    # both solved to residual 1e-7, measured 5e-7 Hz and 8e-7° apart; asserted to 1e-5
+    cold = trim(hawkmoth, 2.0, aero=child.aero_model(hawkmoth), n_steps=child.n_steps)
+    assert cold.converged
+    assert cold.frequency_hz == pytest.approx(given["trim"]["frequency_hz"], abs=1e-5)
+    assert cold.phi_mean_deg == pytest.approx(given["trim"]["phi_mean_deg"], abs=1e-5)
+    assert cold.alpha_mean_deg == pytest.approx(given["trim"]["alpha_mean_deg"], abs=1e-5)
