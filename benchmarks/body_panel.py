@@ -16,8 +16,10 @@ potential on the body (eq. 10) and a joint wing-body solve.
 
 Then (``--coupled``) the coupled model ``aero="uvlm+body"`` (:mod:`insectdyn.aero.coupled`)
 against ``aero="uvlm"``, both the half model at the study's resolution (4 x 8 panels a wing,
-40 steps a wingbeat), tethered at 4 m/s with the quasi-steady trim kinematics: the median step
-in the third wingbeat for several body meshes, with the breakdown of the body's share
+40 steps a wingbeat), tethered at 4 m/s with the quasi-steady trim kinematics, marched in
+lockstep (a step of each in turn, so that the shared machine's slow moments fall on both): the
+median of the per-step time ratios in the third wingbeat for several body meshes, with the
+breakdown of the body's share
 (body-on-wing, wing-and-wake-on-body incl. the wake potential of eq. 10, the joint solve, the
 pressure of eq. 11), and the body loads' convergence with the panel count (wingbeat means of
 the third wingbeat).  ``--means``: the tethered wingbeat means at 2 and 4 m/s, uvlm against
@@ -173,6 +175,14 @@ def tethered(model, kin, aero, speed: float, n_per: int, n_cycles: int):
     """Tethered march (attitude of the trim, speed ``speed``): per-step wall times and the mean
     over the last wingbeat of the wings' wrench and the body's (body frame, about the body
     origin; joint 1 carries the body's)."""
+    times, means = lockstep(model, kin, [aero], speed, n_per, n_cycles)
+    return times[0], *means[0]
+
+
+def lockstep(model, kin, aeros, speed: float, n_per: int, n_cycles: int):
+    """:func:`tethered` for several models marched side by side, one step of each in turn, so
+    that a slow moment of the shared machine falls on all of them alike: times ``(k, steps)``
+    and per model (wings' wrench, body's wrench), last-wingbeat means."""
     import pinocchio as pin
 
     from insectdyn.dynamics.multibody import full_state
@@ -183,24 +193,29 @@ def tethered(model, kin, aero, speed: float, n_per: int, n_cycles: int):
     vel = np.array([speed, 0.0, 0.0])
     v_b = np.r_[R.T @ vel, np.zeros(3)]
     dt = kin.period / n_per
-    aero.reset(dt)
-    times, wing, body = [], np.zeros(6), np.zeros(6)
+    for aero in aeros:
+        aero.reset(dt)
+    times = np.zeros((len(aeros), n_per * n_cycles))
+    wing, body = np.zeros((len(aeros), 6)), np.zeros((len(aeros), 6))
     for k in range(n_per * n_cycles):
         t = k * dt
-        if k == n_per * (n_cycles - 1) and hasattr(aero, "coupling"):
-            aero.coupling.timings.clear()  # the breakdown of the last wingbeat
         q, v, _ = full_state(model, np.r_[vel * t, quat], v_b, kin.evaluate(t))
-        t0 = time.perf_counter()
-        aero.commit(t, q, v)
-        times.append(time.perf_counter() - t0)
-        w = aero.wrenches(t, q, v, None, d)
-        if k >= n_per * (n_cycles - 1):
+        last = k >= n_per * (n_cycles - 1)
+        if last:
             pin.forwardKinematics(m, d, q)
-            body += w[1]
-            for jid in range(2, m.njoints):
-                if np.any(w[jid]):
-                    wing += d.oMi[1].actInv(d.oMi[jid]).act(pin.Force(w[jid])).vector
-    return np.array(times), wing / n_per, body / n_per
+        for i, aero in enumerate(aeros):
+            if k == n_per * (n_cycles - 1) and hasattr(aero, "coupling"):
+                aero.coupling.timings.clear()  # the breakdown of the last wingbeat
+            t0 = time.perf_counter()
+            aero.commit(t, q, v)
+            times[i, k] = time.perf_counter() - t0
+            w = aero.wrenches(t, q, v, None, d)
+            if last:
+                body[i] += w[1]
+                for jid in range(2, m.njoints):
+                    if np.any(w[jid]):
+                        wing[i] += d.oMi[1].actInv(d.oMi[jid]).act(pin.Force(w[jid])).vector
+    return times, [(wing[i] / n_per, body[i] / n_per) for i in range(len(aeros))]
 
 
 _MESHES = ((12, 8, "doublet"), (24, 16, "doublet"), (32, 20, "doublet"), (40, 24, "doublet"),
@@ -217,24 +232,23 @@ def coupled(meshes=_MESHES) -> None:
     last = slice(2 * NPER, 3 * NPER)
     uv = UVLMAero().bind(model)
     tethered(model, kin, uv, 4.0, NPER, 1)  # warm-up
-    print("uvlm half model 4x8, 3rd wingbeat, measured again before each row (the machine is "
-          "shared)")
+    print("uvlm half model 4x8, 3rd wingbeat, marched in lockstep with each row (one step of "
+          "each in turn: the machine is shared); ratio = median of the per-step ratios")
     print("uvlm+body                       uvlm ms  ms/step  ratio  body-on-wing  "
           "wing+wake-on-body  solve  pressure  body-on-wake  push-out  | body F_x, F_z (mN), "
           "M_y (uN m), 3rd wingbeat mean")
     for na, nc, wp in meshes:
-        tu, _, _ = tethered(model, kin, uv, 4.0, NPER, 3)
-        t_uvlm = float(np.median(tu[last]))
         theta = None if wp in ("doublet", "line") else float(wp)  # a number: wake_theta
         kw = {} if theta is None else {"wake_theta": theta, "wake_potential": "doublet"}
         cb = CoupledUVLMBody(n_axial=na, n_circ=nc, **{"wake_potential": wp, **kw}).bind(model)
         tethered(model, kin, cb, 4.0, 10, 1)  # warm-up
-        tc, _, wb = tethered(model, kin, cb, 4.0, NPER, 3)
-        t_c = float(np.median(tc[last]))
+        times, means = lockstep(model, kin, [uv, cb], 4.0, NPER, 3)
+        tu, tc = times[0, last], times[1, last]
+        wb = means[1][1]
         tm = {k: v / NPER * 1e3 for k, v in cb.coupling.timings.items()}
         print(f"  {na:>2}x{nc:<2} {cb.panel_body.mesh.n_panels:>4} panels, {wp:<7}: "
-              f"{t_uvlm * 1e3:7.2f}  {t_c * 1e3:7.2f}  {t_c / t_uvlm:5.2f}  "
-              f"{tm['body-on-wing']:8.2f}  "
+              f"{np.median(tu) * 1e3:7.2f}  {np.median(tc) * 1e3:7.2f}  "
+              f"{np.median(tc / tu):5.2f}  {tm['body-on-wing']:8.2f}  "
               f"{tm['wing-and-wake-on-body']:12.2f}  {tm['solve']:9.2f}  {tm['pressure']:6.2f}"
               f"  {tm.get('body-on-wake', 0.0):9.2f}  {tm.get('push-out', 0.0):8.2f}"
               f"   | {wb[0] * 1e3:8.4f} {wb[2] * 1e3:8.4f} {wb[4] * 1e6:9.3f}"

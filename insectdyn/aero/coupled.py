@@ -9,7 +9,8 @@ half model) and the body doublets μ; the body sources are known, σ = n·v_b (e
 
 - Wing rows (Neumann, K&P eq. 13.30): ``A_ww Γ + A_wb μ = -(u_wake + u_σ - v_panel)·n`` where
   ``A_wb`` is the normal velocity of unit body doublet panels at the wing collocation points
-  and ``u_σ`` that of the known sources (:func:`insectdyn.aero.panel_kernels.velocity_matrices`).
+  and ``u_σ`` that of the known sources
+  (:func:`insectdyn.aero.panel_kernels.normal_velocity_coupling`).
 - Body rows (Dirichlet, eqs. 3, 5): ``A_bw Γ + D μ = -S σ - Φ_wake`` with ``A_bw`` the exact
   potential of the unit bound rings at the body collocation points (solid angle × 1/4π per
   ring, :func:`ring_potential_matrix`) and Φ_wake the wakes' potential (below).
@@ -847,10 +848,10 @@ class BodyCoupling:
         self.weights.append(w)
         return w
 
-    def sources(self) -> np.ndarray:
+    def motion(self) -> np.ndarray:
+        """The body's rigid motion (v, ω) at the pose, body axes: ``(6,)``."""
         _, _, v, om = self.pose
-        vb = self.body.body_velocity(v, om)
-        return np.einsum("ij,ij->i", self.body.mesh.normals, vb)  # eq. 9
+        return np.r_[v, om]
 
     # ----------------------------------------------------------- hooks of the solver
     def velocity_at(self, x: np.ndarray) -> np.ndarray:
@@ -916,7 +917,9 @@ class BodyCoupling:
         tic = time.perf_counter()
         body, mesh = self.body, self.body.mesh
         R, p = self.pose[:2]
-        sigma = self.sources()
+        g6, sg6, mu6 = body.motion_response()
+        u6 = self.motion()
+        sigma = g6 @ u6  # eq. 9
         colloc = np.concatenate([s.colloc for s in surfaces])
         normals = np.concatenate([s.normals for s in surfaces])
         xb, nb = self.to_body(colloc), normals @ R
@@ -925,9 +928,8 @@ class BodyCoupling:
         self.n_clipped += int(clip.sum())
         self.clipped = [clip[o:o + s.n] for s, o in
                         zip(surfaces, np.cumsum([0] + [s.n for s in surfaces]), strict=False)]
-        vs, vd = pk.velocity_matrices(np.ascontiguousarray(xb), *body._geo)
-        a_wb = np.einsum("ijk,ik->ij", vd, nb)
-        u_src_b = np.einsum("ijk,j->ik", vs, sigma)
+        a_wb, u_src_b, vd = pk.normal_velocity_coupling(
+            np.ascontiguousarray(xb), np.ascontiguousarray(nb), sigma, *body._geo)
         b_w = b_w - np.einsum("ik,ik->i", u_src_b, nb)
         tic = self._tick("body-on-wing", tic)
         # wings' bound rings (and images) and wakes on the body collocation points; in the
@@ -951,17 +953,17 @@ class BodyCoupling:
             phi_w = wake_potential_line(xc, surfaces, t, options, symmetry, self.n_gauss,
                                         self.length, self.core_sq)
         tic = self._tick("wing-and-wake-on-body", tic)
-        S, D = body.influence_matrices
-        s_sigma = S @ sigma
+        D = body.influence_matrices[1]
+        s_sigma = sg6 @ u6
+        mu_sigma = mu6 @ u6  # the sources' part, D⁻¹(-Sσ), for any body motion
         if half is None:
             expand = slice(None)
-            mu0 = lu_solve(body._lu, -s_sigma - phi_w)
-            Z = lu_solve(body._lu, a_bw)
-        else:  # the sources' part for any σ on the whole body, the symmetric rest halved
+            y = lu_solve(body._lu, np.column_stack([a_bw, phi_w]))
+        else:  # the symmetric rest halved
             _, expand, inv_h = half
             y = inv_h @ np.column_stack([a_bw, phi_w])
-            mu0 = lu_solve(body._lu, -s_sigma) - y[expand, -1]
-            Z = y[expand, :-1]
+        mu0 = mu_sigma - y[expand, -1]
+        Z = y[expand, :-1]
         if self.fade is not None:  # bound rings near the body faded too (module doc)
             a_ww, a_wb, b_w, clip = self._fade_rows(surfaces, a_ww, a_wb, b_w, clip)
         a_wb[clip] = 0.0
@@ -986,7 +988,7 @@ class BodyCoupling:
                                f"{self.residual:.3g} (allowed {_RESIDUAL_TOL})")
         self.sigma, self.mu = sigma, mu
         self.extra_potential = extra
-        self.u_wing = (u_src_b + np.einsum("ijk,j->ik", vd, mu)) @ R.T
+        self.u_wing = (u_src_b + (vd.reshape(-1, len(mu)) @ mu).reshape(-1, 3)) @ R.T
         self._tick("solve", tic)
         return gam
 

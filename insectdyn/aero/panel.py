@@ -106,6 +106,7 @@ class PanelBody:
         self._nb, self._gw = _gradient_operator(mesh)
         # generalised normals of unit translations and rotations about the origin
         self._g6 = np.hstack([mesh.normals, np.cross(mesh.centroids, mesh.normals)])
+        self._motion = None  # the unit motions' S g and μ (motion_response, on first use)
 
     # ----------------------------------------------------------------- building blocks
     @property
@@ -142,6 +143,17 @@ class PanelBody:
                 inv = lu_solve(kernels.lu_factor(D_h), np.eye(len(rep)))  # (see __init__)
                 self._half = (rep, orbit, inv)
         return self._half or None
+
+    def motion_response(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The body's sources, their potential and its doublets for the six unit rigid
+        motions, built once: ``(g, S g, μ)`` each ``(n, 6)`` with ``g = (n, x × n)`` (so
+        σ = g (v, ω) for the motion v + ω × x, eq. 9) and ``D μ = -S g`` (eqs. 3, 5).  A
+        coupled model's σ, Sσ and μ for any body motion are then ``(n, 6) @ (6,)`` products
+        instead of an ``n x n`` matvec and two triangular solves a step."""
+        if self._motion is None:
+            sg = self._S @ self._g6
+            self._motion = (self._g6, sg, lu_solve(self._lu, -sg))
+        return self._motion
 
     def solve_mu(self, sigma: np.ndarray, extra_potential: np.ndarray | None = None):
         """Doublet strengths from the Dirichlet condition (eq. 3, 5) for sources ``sigma``
@@ -237,9 +249,10 @@ class PanelBody:
         pts, (sigma, mu) = _points(points), self._strengths(sigma, mu)
         if theta is None:
             return pk.induced_velocity(pts, sigma, mu, *self._geo)
-        order, starts, C, rad = self._clusters
+        order, starts, C, rad, p_starts, p_C, p_rad = self._clusters
         return pk.induced_velocity_clustered(pts, sigma, mu, *self._geo, order, starts, C,
-                                             (rad / theta) ** 2)
+                                             (rad / theta) ** 2, p_starts, p_C,
+                                             (p_rad / theta) ** 2)
 
     def induced_potential(self, points, sigma, mu) -> np.ndarray:
         """Potential ``(m,)`` induced at ``points`` (off the surface) by the body's panels."""
@@ -309,15 +322,17 @@ class PanelBodyState:
                 + h1 / (h2 * (h1 + h2)) * self._mu[-2])
 
 
-#: Panels per cluster of the body's multipole (PanelBody.induced_velocity): at most this many.
+#: Panels per cluster of the body's multipole (PanelBody.induced_velocity): at most this many;
+#: clusters are grouped in parents of at most SUPER_CLUSTER_SIZE panels, a second level of the
+#: tree that a far point sees as one multipole.
 CLUSTER_SIZE = 32
+SUPER_CLUSTER_SIZE = 8 * CLUSTER_SIZE
 
 
-def _clusters(mesh: SurfaceMesh, size: int = CLUSTER_SIZE):
+def _bisect(mesh: SurfaceMesh, panels: np.ndarray, size: int) -> list[np.ndarray]:
     """Panels grouped by recursive bisection of their centroids at the median of the longest
-    extent, until a group has at most ``size``: the panel order ``(n,)``, group starts
-    ``(k+1,)``, centres (mean centroid) ``(k, 3)`` and radii (farthest corner) ``(k,)``."""
-    groups, todo = [], [np.arange(mesh.n_panels)]
+    extent, until a group has at most ``size`` (depth first: neighbours stay adjacent)."""
+    groups, todo = [], [panels]
     while todo:
         g = todo.pop()
         if len(g) <= size:
@@ -327,11 +342,31 @@ def _clusters(mesh: SurfaceMesh, size: int = CLUSTER_SIZE):
         ax = int(np.argmax(np.ptp(c, axis=0)))
         k = np.argsort(c[:, ax], kind="stable")
         todo += [g[k[: len(g) // 2]], g[k[len(g) // 2:]]]
+    return groups
+
+
+def _centres(mesh: SurfaceMesh, groups: list[np.ndarray]):
+    """Centres (mean centroid) ``(k, 3)`` and radii (farthest corner) ``(k,)`` of groups."""
     centres = np.array([mesh.centroids[g].mean(axis=0) for g in groups])
     rad = np.array([np.linalg.norm(mesh.corners[g] - c, axis=-1).max()
                     for g, c in zip(groups, centres, strict=True)])
+    return centres, rad
+
+
+def _clusters(mesh: SurfaceMesh, size: int = CLUSTER_SIZE, parent: int = SUPER_CLUSTER_SIZE):
+    """The body's two-level cluster tree: parents of at most ``parent`` panels, each bisected
+    into clusters of at most ``size`` (:func:`_bisect`).  Returns the panel order ``(n,)``,
+    the clusters' starts in it ``(k+1,)``, centres ``(k, 3)`` and radii ``(k,)``, and the
+    parents' starts in the cluster list ``(K+1,)``, centres ``(K, 3)`` and radii ``(K,)``."""
+    parents = _bisect(mesh, np.arange(mesh.n_panels), parent)
+    kids = [_bisect(mesh, g, size) for g in parents]
+    groups = [g for k in kids for g in k]
+    centres, rad = _centres(mesh, groups)
+    p_centres, p_rad = _centres(mesh, parents)
     starts = np.cumsum([0] + [len(g) for g in groups]).astype(np.int64)
-    return np.concatenate(groups).astype(np.int64), starts, centres, rad
+    p_starts = np.cumsum([0] + [len(k) for k in kids]).astype(np.int64)
+    return (np.concatenate(groups).astype(np.int64), starts, centres, rad, p_starts, p_centres,
+            p_rad)
 
 
 def mirror_panels(mesh: SurfaceMesh, rtol: float = 1e-9) -> np.ndarray | None:

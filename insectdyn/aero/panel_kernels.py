@@ -174,6 +174,33 @@ def velocity_matrices(points, cor, nc, n, cen, area, diam):
     return VS, VD
 
 
+@njit(cache=True, parallel=True)
+def normal_velocity_coupling(points, normals, sigma, cor, nc, n, cen, area, diam):
+    """The body's panels at points with unit normals (a coupled model's wing collocation
+    points): the normal velocity of unit doublets ``A (m, n)``, the velocity of the sources
+    ``sigma`` ``(m, 3)`` and the unit doublets' velocity ``(m, 3, n)`` (row-major, so that
+    its product with any μ is one matrix-vector product), in one pass (what
+    :func:`velocity_matrices` and three contractions gave)."""
+    m = points.shape[0]
+    npan = cor.shape[0]
+    A = np.empty((m, npan))
+    US = np.zeros((m, 3))
+    VD = np.empty((m, 3, npan))
+    for i in prange(m):
+        vs = np.empty(3)
+        vd = np.empty(3)
+        ux = uy = uz = 0.0
+        for j in range(npan):
+            panel_velocity(points[i], cor[j], nc[j], n[j], cen[j], area[j], diam[j], vs, vd)
+            ux += sigma[j] * vs[0]
+            uy += sigma[j] * vs[1]
+            uz += sigma[j] * vs[2]
+            VD[i, 0, j], VD[i, 1, j], VD[i, 2, j] = vd[0], vd[1], vd[2]
+            A[i, j] = vd[0] * normals[i, 0] + vd[1] * normals[i, 1] + vd[2] * normals[i, 2]
+        US[i, 0], US[i, 1], US[i, 2] = ux, uy, uz
+    return A, US, VD
+
+
 @njit(cache=True, inline="always")
 def _panel_induced(p, j, sigma, mu, cor, nc, n, cen, area, far2, vs, vd):
     """Velocity at ``p`` of panel ``j`` with strengths ``sigma[j]``, ``mu[j]``: point source
@@ -264,14 +291,44 @@ def cluster_moments(sigma, mu, order, starts, n, cen, area, C):
     return q, p, m, Q
 
 
+@njit(cache=True, inline="always")
+def _multipole_velocity(dx, dy, dz, q, pm, mm, Q):
+    """Velocity at offset d from a cluster centre of the cluster's multipole
+    (:func:`cluster_moments`: q, p, m, Q of one cluster)."""
+    d2 = dx * dx + dy * dy + dz * dz
+    inv2 = 1.0 / d2
+    inv3 = inv2 / (np.sqrt(d2) * _FOUR_PI)
+    # sources: (q d/r³ - (p/r³ - 3 (p·d) d/r⁵)) / 4π
+    pd = pm[0] * dx + pm[1] * dy + pm[2] * dz
+    a = (q + 3.0 * pd * inv2) * inv3
+    ux = a * dx - pm[0] * inv3
+    uy = a * dy - pm[1] * inv3
+    uz = a * dz - pm[2] * inv3
+    # doublets: -(M/r³ - 3 (M·d) d/r⁵ + 3 tr Q d/r⁵ + 3 (Q+Qᵀ) d/r⁵ - 15 (dᵀQd) d/r⁷) / 4π,
+    # the gradient of the potential -(M·d/r³ - tr Q/r³ + 3 dᵀQd/r⁵) / 4π
+    s0 = (Q[0, 0] + Q[0, 0]) * dx + (Q[0, 1] + Q[1, 0]) * dy + (Q[0, 2] + Q[2, 0]) * dz
+    s1 = (Q[1, 0] + Q[0, 1]) * dx + (Q[1, 1] + Q[1, 1]) * dy + (Q[1, 2] + Q[2, 1]) * dz
+    s2 = (Q[2, 0] + Q[0, 2]) * dx + (Q[2, 1] + Q[1, 2]) * dy + (Q[2, 2] + Q[2, 2]) * dz
+    dqd = 0.5 * (dx * s0 + dy * s1 + dz * s2)
+    md = mm[0] * dx + mm[1] * dy + mm[2] * dz
+    tr = Q[0, 0] + Q[1, 1] + Q[2, 2]
+    b = (-3.0 * md + 3.0 * tr - 15.0 * dqd * inv2) * inv2
+    return (ux - (mm[0] + b * dx + 3.0 * s0 * inv2) * inv3,
+            uy - (mm[1] + b * dy + 3.0 * s1 * inv2) * inv3,
+            uz - (mm[2] + b * dz + 3.0 * s2 * inv2) * inv3)
+
+
 @njit(cache=True, parallel=True)
 def induced_velocity_clustered(points, sigma, mu, cor, nc, n, cen, area, diam, order, starts,
-                               C, open2):
-    """:func:`induced_velocity` with the panels grouped in clusters: a cluster whose centre is
-    farther than ``sqrt(open2[k])`` from the point acts through its multipole (monopole and
-    dipole of the sources, dipole and first moment of the doublets; error of order θ² of the
-    cluster's velocity, θ = radius / distance), the panels of the nearer ones one by one."""
+                               C, open2, p_starts, p_C, p_open2):
+    """:func:`induced_velocity` with the panels in a two-level cluster tree: a parent (the
+    clusters ``p_starts[K]:p_starts[K+1]``, centre ``p_C[K]``) whose centre is farther than
+    ``sqrt(p_open2[K])`` from the point acts through its multipole, else each of its
+    clusters farther than ``sqrt(open2[k])`` through its own (monopole and dipole of the
+    sources, dipole and first moment of the doublets; error of order θ² of the cluster's
+    velocity, θ = radius / distance), the panels of the nearer ones one by one."""
     q, pm, mm, Q = cluster_moments(sigma, mu, order, starts, n, cen, area, C)
+    pq, ppm, pmm, pQ = cluster_moments(sigma, mu, order, starts[p_starts], n, cen, area, p_C)
     m = points.shape[0]
     out = np.zeros((m, 3))
     far2 = (FAR_FIELD * diam) ** 2
@@ -280,41 +337,27 @@ def induced_velocity_clustered(points, sigma, mu, cor, nc, n, cen, area, diam, o
         vs = np.empty(3)
         vd = np.empty(3)
         ux = uy = uz = 0.0
-        for k in range(len(starts) - 1):
-            dx, dy, dz = px - C[k, 0], py - C[k, 1], pz - C[k, 2]
-            d2 = dx * dx + dy * dy + dz * dz
-            if d2 > open2[k]:
-                inv2 = 1.0 / d2
-                inv3 = inv2 / (np.sqrt(d2) * _FOUR_PI)
-                # sources: (q d/r³ - (p/r³ - 3 (p·d) d/r⁵)) / 4π
-                pd = pm[k, 0] * dx + pm[k, 1] * dy + pm[k, 2] * dz
-                a = (q[k] + 3.0 * pd * inv2) * inv3
-                ux += a * dx - pm[k, 0] * inv3
-                uy += a * dy - pm[k, 1] * inv3
-                uz += a * dz - pm[k, 2] * inv3
-                # doublets: -(M/r³ - 3 (M·d) d/r⁵ + 3 tr Q d/r⁵ + 3 (Q+Qᵀ) d/r⁵
-                #             - 15 (dᵀQd) d/r⁷) / 4π, the gradient of the potential
-                #             -(M·d/r³ - tr Q/r³ + 3 dᵀQd/r⁵) / 4π
-                qk = Q[k]
-                s0 = (qk[0, 0] + qk[0, 0]) * dx + (qk[0, 1] + qk[1, 0]) * dy + (
-                    qk[0, 2] + qk[2, 0]) * dz
-                s1 = (qk[1, 0] + qk[0, 1]) * dx + (qk[1, 1] + qk[1, 1]) * dy + (
-                    qk[1, 2] + qk[2, 1]) * dz
-                s2 = (qk[2, 0] + qk[0, 2]) * dx + (qk[2, 1] + qk[1, 2]) * dy + (
-                    qk[2, 2] + qk[2, 2]) * dz
-                dqd = 0.5 * (dx * s0 + dy * s1 + dz * s2)
-                md = mm[k, 0] * dx + mm[k, 1] * dy + mm[k, 2] * dz
-                tr = qk[0, 0] + qk[1, 1] + qk[2, 2]
-                b = (-3.0 * md + 3.0 * tr - 15.0 * dqd * inv2) * inv2
-                ux -= (mm[k, 0] + b * dx + 3.0 * s0 * inv2) * inv3
-                uy -= (mm[k, 1] + b * dy + 3.0 * s1 * inv2) * inv3
-                uz -= (mm[k, 2] + b * dz + 3.0 * s2 * inv2) * inv3
-                continue
-            for t in range(starts[k], starts[k + 1]):
-                wx, wy, wz = _panel_induced(points[i], order[t], sigma, mu, cor, nc, n, cen,
-                                            area, far2, vs, vd)
+        for kp in range(len(p_starts) - 1):
+            dx, dy, dz = px - p_C[kp, 0], py - p_C[kp, 1], pz - p_C[kp, 2]
+            if dx * dx + dy * dy + dz * dz > p_open2[kp]:
+                wx, wy, wz = _multipole_velocity(dx, dy, dz, pq[kp], ppm[kp], pmm[kp], pQ[kp])
                 ux += wx
                 uy += wy
                 uz += wz
+                continue
+            for k in range(p_starts[kp], p_starts[kp + 1]):
+                dx, dy, dz = px - C[k, 0], py - C[k, 1], pz - C[k, 2]
+                if dx * dx + dy * dy + dz * dz > open2[k]:
+                    wx, wy, wz = _multipole_velocity(dx, dy, dz, q[k], pm[k], mm[k], Q[k])
+                    ux += wx
+                    uy += wy
+                    uz += wz
+                    continue
+                for t in range(starts[k], starts[k + 1]):
+                    wx, wy, wz = _panel_induced(points[i], order[t], sigma, mu, cor, nc, n,
+                                                cen, area, far2, vs, vd)
+                    ux += wx
+                    uy += wy
+                    uz += wz
         out[i, 0], out[i, 1], out[i, 2] = ux, uy, uz
     return out

@@ -559,3 +559,34 @@ def test_clustered_body_velocity_converges_to_the_panel_sum(hawkmoth):
            for th in (0.4, 0.2, 0.1)]
     assert err[0] > 3 * err[1] > 9 * err[2]
     assert err[2] < 2e-4
+
+
+def test_coupling_building_blocks_equal_their_definitions(hawkmoth):
+    """The coupled model's per-step shortcuts against what they replace, to round-off:
+    ``motion_response`` (σ = g (v, ω) of ``body_velocity``, S g, and μ solving D μ = -S g for
+    a motion) and ``normal_velocity_coupling`` (the contractions of ``velocity_matrices``
+    with the points' normals, the sources and a μ), at points from the wing root to 5 cm."""
+    from insectdyn.aero.mesh import body_mesh
+
+    body = PanelBody(body_mesh(hawkmoth, 24, 16))
+    g, sg, mu6 = body.motion_response()
+    u6 = np.array([-3.0, 0.2, 0.4, 1.5, -4.0, 0.7])
+    sigma = np.einsum("ij,ij->i", body.mesh.normals, body.body_velocity(u6[:3], u6[3:]))
+    S, D = body.influence_matrices
+    assert np.abs(g @ u6 - sigma).max() < 1e-13 * np.abs(sigma).max()
+    assert np.abs(sg @ u6 - S @ sigma).max() < 1e-12 * np.abs(S @ sigma).max()
+    mu = body.solve_mu(sigma)
+    assert np.abs(mu6 @ u6 - mu).max() < 1e-11 * np.abs(mu).max()
+    rng = np.random.default_rng(3)
+    pts = np.c_[rng.uniform(-0.01, 0.01, 40), rng.uniform(0.003, 0.05, 40),
+                rng.uniform(-0.006, 0.006, 40)]
+    nrm = rng.standard_normal((40, 3))
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    A, us, vd = pk.normal_velocity_coupling(pts, nrm, sigma, *body._geo)
+    VS, VD = pk.velocity_matrices(pts, *body._geo)
+    assert np.abs(A - np.einsum("ijk,ik->ij", VD, nrm)).max() < 1e-13 * np.abs(A).max()
+    ref = np.einsum("ijk,j->ik", VS, sigma)
+    assert np.abs(us - ref).max() < 1e-13 * np.abs(ref).max()
+    ref = np.einsum("ijk,j->ik", VD, mu)
+    got = (vd.reshape(-1, len(mu)) @ mu).reshape(-1, 3)
+    assert np.abs(got - ref).max() < 1e-12 * np.abs(ref).max()
