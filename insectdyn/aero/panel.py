@@ -151,8 +151,11 @@ class PanelBody:
         coupled model's σ, Sσ and μ for any body motion are then ``(n, 6) @ (6,)`` products
         instead of an ``n x n`` matvec and two triangular solves a step."""
         if self._motion is None:
-            sg = self._S @ self._g6
-            self._motion = (self._g6, sg, lu_solve(self._lu, -sg))
+            # column by column: matrix-vector products and single right-hand sides round the
+            # same with any BLAS thread count (a Dask worker has one; see __init__)
+            sg = np.column_stack([self._S @ g for g in self._g6.T])
+            mu = np.column_stack([lu_solve(self._lu, -c) for c in sg.T])
+            self._motion = (self._g6, sg, mu)
         return self._motion
 
     def solve_mu(self, sigma: np.ndarray, extra_potential: np.ndarray | None = None):
