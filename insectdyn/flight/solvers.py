@@ -71,6 +71,22 @@ class Root(NamedTuple):
     jacobian: np.ndarray | None
 
 
+#: A Levenberg–Marquardt solve (:func:`levenberg_marquardt`) is stalled, and stops with its best
+#: iterate, when its best ‖r‖₂ fell by less than the factor STALL_FACTOR over the last
+#: STALL_JACOBIANS Jacobians' worth of evaluations (``STALL_JACOBIANS (n + 1)``).  Measured on
+#: the UVLM's periodic trims (MINPACK's part, n = 7, 40 evaluations a window): at 4 m/s, which
+#: has no root with the default inputs, ‖r‖₂ falls from 3.5e-3 to 1.7537e-3 in 180 evaluations
+#: and then by 4e-5 relative in the last 80 (the rule stops it at 187 of 260); at 3 m/s, which
+#: converges to 2e-15 after a slow phase (0.121 to 0.074 in 80 evaluations), every window of 40
+#: gains more than 10 %.
+STALL_FACTOR = 1.02
+STALL_JACOBIANS = 5
+
+
+class _StalledError(Exception):
+    """Raised inside MINPACK's residual calls to end a stalled solve."""
+
+
 def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
                         scale: np.ndarray, tol: float, max_evaluations: int) -> Root:
     """Root of ``residual`` by Levenberg–Marquardt (MINPACK through ``scipy.optimize``) with
@@ -84,18 +100,33 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
     no descent direction at residual 6e-4, where LM reached 2e-14 in 14 steps). A step that
     breaks the UVLM's shedding rule counts as a large residual, so the trust region shrinks.
     ``max_evaluations`` bounds the LM steps (each Jacobian costs ``len(z0)`` more
-    evaluations). Returns a :class:`Root` (its Jacobian MINPACK's last difference one)."""
+    evaluations). A stalled solve (:data:`STALL_FACTOR`, :data:`STALL_JACOBIANS`) stops with
+    its best iterate (least ‖r‖₂, what LM minimises) and no Jacobian. Returns a :class:`Root`
+    (its Jacobian MINPACK's last difference one)."""
     count = [0]
+    window = STALL_JACOBIANS * (len(z0) + 1)
+    best: list = [None, None, np.inf]  # z, r, ‖r‖₂ of the best evaluation
+    history: list[float] = []  # the best ‖r‖₂ after each evaluation
 
     def safe(z: np.ndarray) -> np.ndarray:
         count[0] += 1
         try:
-            return residual(z)
+            r = np.asarray(residual(z), float)
         except StepRejected:  # only a rejected time step; bad input reaches the user
             return np.full(len(z0), 10.0)
+        norm = float(np.linalg.norm(r))
+        if norm < best[2]:
+            best[:] = [np.array(z, float), r, norm]
+        history.append(best[2])
+        if len(history) > window and history[-1] > history[-1 - window] / STALL_FACTOR:
+            raise _StalledError
+        return r
 
-    sol = least_squares(safe, z0, x_scale=scale, diff_step=1e-6, method="lm",
-                        xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_evaluations)
+    try:
+        sol = least_squares(safe, z0, x_scale=scale, diff_step=1e-6, method="lm",
+                            xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_evaluations)
+    except _StalledError:
+        return Root(best[0], best[1], count[0], None)
     r = residual(sol.x) if np.max(np.abs(sol.fun)) < 10.0 else sol.fun
     return Root(sol.x, np.asarray(r), count[0] + 1, np.asarray(sol.jac))
 

@@ -13,7 +13,11 @@ is found, a lower residual in at most ``max_evaluations`` (0.033 and 0.16 in 60 
 0.036 and 0.29 after 125 and 85). Where the periodic solve stalls with the updated Jacobian it
 is finished by MINPACK's LM with fresh difference Jacobians
 (:func:`~insectdyn.flight.solvers.levenberg_marquardt`): at 3 m/s the Broyden LM stopped at
-0.079 and MINPACK's LM from there converged to 2e-15 in 136 evaluations. The wake is carried
+0.079 and MINPACK's LM from there converged to 2e-15 in 136 evaluations; where MINPACK's LM
+stalls too (no root: at 4 m/s with the default inputs its ‖r‖₂ gained 4e-5 relative in the
+last 80 of its 260 evaluations) it stops by the stall rule of
+:data:`~insectdyn.flight.solvers.STALL_FACTOR` with its best iterate and the Broyden Jacobian.
+The wake is carried
 from wingbeat to wingbeat:
 
 - ``"averaged"``: the tethered wingbeat mean of the last of ``1 + warmup`` wingbeats;
@@ -243,8 +247,10 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
             # the Broyden-updated Jacobian can stall where fresh ones do not: at 3 m/s (UVLM)
             # it stopped at 0.079 and MINPACK's LM from there reached 2e-15 in 136 evaluations
             progress("trim periodic: Broyden LM stalled, finishing with MINPACK LM")
-            z, r, it_p, jac = levenberg_marquardt(res, z, scale, tol, max_evaluations)
+            z, r, it_p, jac_lm = levenberg_marquardt(res, z, scale, tol, max_evaluations)
             it += it_p
+            # a stalled MINPACK solve has no Jacobian: the Broyden one, to warm-start from
+            jac = jac if jac_lm is None else jac_lm
         p = z[:3]
         last, _ = _last_wingbeat(model, _final_kin(kin0, p, f"trim at {speed:g} m/s", r),
                                  aero_model,

@@ -54,6 +54,31 @@ def test_levenberg_marquardt_solves_ill_conditioned_system_and_counts_all_evalua
     assert n == res.n
 
 
+def test_levenberg_marquardt_stops_a_stalled_solve_with_its_best_iterate():
+    """A residual with no root (‖r‖ >= 1, its minimum at the origin) and simulation-like noise
+    of 1e-9: MINPACK alone runs 458 evaluations of its 1000 (measured) without reaching a
+    termination test; with the stall rule (best ‖r‖ down by less than STALL_FACTOR over
+    STALL_JACOBIANS (n + 1) evaluations) it stops after at most three such windows, returns the
+    best of all evaluations (the smallest ‖r‖₂ seen, counted as evaluated) and no Jacobian.
+    The ill-conditioned solvable system above still converges to 1e-12 under the rule."""
+    from insectdyn.flight.solvers import STALL_JACOBIANS
+
+    seen = []
+
+    def f(z):
+        noise = 1e-9 * np.sin(1e8 * z)
+        r = np.array([1.0 + z[0] ** 2, 0.3 * z[1] + z[0] * z[1], z[2]]) + noise
+        seen.append(np.linalg.norm(r))
+        return r
+
+    res = _Counted(f)
+    root = levenberg_marquardt(res, np.array([0.8, 0.5, 0.2]), np.ones(3), 1e-7, 1000)
+    assert root.evaluations == res.n <= 3 * STALL_JACOBIANS * 4
+    assert root.jacobian is None
+    assert np.linalg.norm(root.r) == min(seen) < 1.01
+    assert np.array_equal(root.r, f(root.z))
+
+
 def _ill_conditioned():
     A = np.array([[-0.128, 75.4, 91.9], [-0.123, 41.5, 74.8], [0.0152, 132.6, -51.0]])
     root = np.array([21.9, -0.78, 1.14])
