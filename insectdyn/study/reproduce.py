@@ -59,10 +59,10 @@ DEFAULT_MODELS = ("qs", "qs+body", "uvlm")
 """What ``insectdyn reproduce`` runs without ``--aero``: the paper's models less ``uvlm+body``
 (``--aero uvlm uvlm+body`` runs it; the tables mark its rows when it is not run). Its tasks
 start from the ``uvlm`` trim at their speed (:func:`~insectdyn.study.tasks.start_model`); its
-periodic trims converge at the default resolution at 0-3 m/s (tasks of 1-5 minutes after
-their ``uvlm`` parent), not at 4 m/s (8.5 minutes to fail): the ten tasks took 18 minutes on 2
-idle cores (15 of them for 4 m/s, then started from the averaged trim), more than the rest of
-the study together (docs/validation.md, "The paper's study with `uvlm+body`")."""
+periodic trims converge at the default resolution at 0-3 m/s, not at 4 m/s: the ten tasks
+took 8 minutes on 2 idle cores (18 before the stall rule of the trims' MINPACK solve and the
+faster coupled step), more than the rest of the study together (docs/validation.md, "The
+paper's study with `uvlm+body`")."""
 
 QUICK_OPTIONS = {"nc": 2, "ns": 4}
 """``--quick``: the model options a coarse run passes where the model's class takes them (the
