@@ -211,23 +211,27 @@ def _omega_nd(n1, d1, n2, d2):
 
 
 @njit(cache=True, parallel=True)
-def _ring_potential_matrix(points, grid, mirror):
-    nr, ns = grid.shape[0] - 1, grid.shape[1] - 1
-    out = np.empty((points.shape[0], nr * ns))
-    ysign = -1.0 if mirror else 1.0
-    fac = (1.0 if mirror else -1.0) / (4.0 * np.pi)  # the image ring circulates the other way
-    for m in prange(points.shape[0]):
-        p = points[m]
-        buf = np.empty((nr + 1, ns + 1, 4))  # corner offsets and lengths, once per vertex
-        for i in range(nr + 1):
-            for j in range(ns + 1):
-                x, y, z = grid[i, j, 0] - p[0], ysign * grid[i, j, 1] - p[1], grid[i, j, 2] - p[2]
-                v = buf[i, j]
-                v[0], v[1], v[2], v[3] = x, y, z, math.sqrt(x * x + y * y + z * z)
-        for i in range(nr):
-            for j in range(ns):
-                out[m, i * ns + j] = fac * _quad_omega(buf[i, j], buf[i + 1, j],
-                                                       buf[i + 1, j + 1], buf[i, j + 1])
+def _ring_potential_matrix(points, g, fac):
+    """fac Ω of every ring of the (contiguous) grid ``g`` at each point: ``(m, R*S)``, the
+    triangles' parts by :func:`_ring_parts` (ring r = i (S+1) + j; j = S is a dummy)."""
+    nr, ns = g.shape[0] - 1, g.shape[1] - 1
+    w = ns + 1
+    nv = (nr + 1) * w
+    gf = g.reshape(nv, 3)
+    npt = points.shape[0]
+    out = np.empty((npt, nr * ns))
+    chunk = 32  # points per scratch allocation
+    for c in prange((npt + chunk - 1) // chunk):
+        X, Y, Z, L = np.zeros(nv + 1), np.zeros(nv + 1), np.zeros(nv + 1), np.ones(nv + 1)
+        n1, d1 = np.empty(nr * w), np.empty(nr * w)
+        n2, d2 = np.empty(nr * w), np.empty(nr * w)
+        for m in range(c * chunk, min(npt, (c + 1) * chunk)):
+            _ring_parts(points[m, 0], points[m, 1], points[m, 2], gf, w, 0, nr, X, Y, Z, L,
+                        n1, d1, n2, d2)
+            for i in range(nr):
+                for j in range(ns):
+                    r = i * w + j
+                    out[m, i * ns + j] = fac * _omega_nd(n1[r], d1[r], n2[r], d2[r])
     return out
 
 
@@ -239,8 +243,11 @@ def ring_potential_matrix(points: np.ndarray, grid: np.ndarray, sign: float = 1.
     strength Γ); its gradient is the Biot--Savart velocity of the ring of
     :func:`insectdyn.aero.kernels.ring_influence_matrix` with the same ``sign``."""
     pts = np.ascontiguousarray(points, dtype=float)
-    return sign * _ring_potential_matrix(pts, np.ascontiguousarray(grid, dtype=float),
-                                         bool(mirror))
+    g = np.array(grid, dtype=float)
+    if mirror:
+        g[..., 1] *= -1.0
+    fac = (1.0 if mirror else -1.0) / _FOUR_PI  # the image ring circulates the other way
+    return sign * _ring_potential_matrix(pts, g, fac)
 
 
 @njit(cache=True, parallel=True)
@@ -277,8 +284,20 @@ def _sheet_potential_exact(points, g, gamma, fac, segs):
 
 @njit(cache=True, inline="always")
 def _rows_omega(px, py, pz, gf, gam, w, i0, i1, X, Y, Z, L, n1, d1, n2, d2):
-    """Σ Γ Ω at p over the ring rows i0 <= i < i1 (:func:`_sheet_potential_exact`).  The
-    corner arrays are sliced so that the ring loop indexes them by its own counter (an
+    """Σ Γ Ω at p over the ring rows i0 <= i < i1 (:func:`_sheet_potential_exact`)."""
+    _ring_parts(px, py, pz, gf, w, i0, i1, X, Y, Z, L, n1, d1, n2, d2)
+    acc = 0.0
+    for r in range(i0 * w, i1 * w):
+        acc += gam[r] * _omega_nd(n1[r], d1[r], n2[r], d2[r])
+    return acc
+
+
+@njit(cache=True, inline="always")
+def _ring_parts(px, py, pz, gf, w, i0, i1, X, Y, Z, L, n1, d1, n2, d2):
+    """The corner offsets and lengths of the vertex rows i0..i1 from p (``X, Y, Z, L``) and
+    the two triangles' tan(Ω/2) numerators and denominators (:func:`_tri_parts`) of the rings
+    of rows i0..i1-1 (``n1, d1, n2, d2``; ring r = i w + j has corners r, r+w, r+w+1, r+1).
+    The corner arrays are sliced so that the ring loop indexes them by its own counter (an
     offset index ``r + w`` defeats the compiler's wrap-around analysis and turns the loads
     into gathers, as in :func:`insectdyn.aero.kernels._sum_legs`): the loop vectorises, 1.5x
     faster on the 4 m/s wake with the same numbers bit for bit (measured).  (Computing the
@@ -310,10 +329,6 @@ def _rows_omega(px, py, pz, gf, gam, w, i0, i1, X, Y, Z, L, n1, d1, n2, d2):
                  + az * (cx * dy - cy * dx))
         D2[r] = (al * cl * dl + ac * dl + (ax * dx + ay * dy + az * dz) * cl
                  + (cx * dx + cy * dy + cz * dz) * al)
-    acc = 0.0
-    for r in range(k0, k1):
-        acc += gam[r] * _omega_nd(n1[r], d1[r], n2[r], d2[r])
-    return acc
 
 
 @njit(cache=True)
