@@ -222,9 +222,7 @@ def _ring_potential_matrix(points, g, fac):
     out = np.empty((npt, nr * ns))
     chunk = 32  # points per scratch allocation
     for c in prange((npt + chunk - 1) // chunk):
-        X, Y, Z, L = np.zeros(nv + 1), np.zeros(nv + 1), np.zeros(nv + 1), np.ones(nv + 1)
-        n1, d1 = np.empty(nr * w), np.empty(nr * w)
-        n2, d2 = np.empty(nr * w), np.empty(nr * w)
+        X, Y, Z, L, n1, d1, n2, d2 = _ring_scratch(nv, nr * w)
         for m in range(c * chunk, min(npt, (c + 1) * chunk)):
             _ring_parts(points[m, 0], points[m, 1], points[m, 2], gf, w, 0, nr, X, Y, Z, L,
                         n1, d1, n2, d2)
@@ -269,9 +267,7 @@ def _sheet_potential_exact(points, g, gamma, fac, segs):
     out = np.zeros(npt)
     chunk = 32  # points per scratch allocation
     for c in prange((npt + chunk - 1) // chunk):
-        X, Y, Z, L = np.zeros(nv + 1), np.zeros(nv + 1), np.zeros(nv + 1), np.ones(nv + 1)
-        n1, d1 = np.empty(nr * w), np.empty(nr * w)
-        n2, d2 = np.empty(nr * w), np.empty(nr * w)
+        X, Y, Z, L, n1, d1, n2, d2 = _ring_scratch(nv, nr * w)
         for m in range(c * chunk, min(npt, (c + 1) * chunk)):
             px, py, pz = points[m, 0], points[m, 1], points[m, 2]
             acc = 0.0
@@ -290,6 +286,14 @@ def _rows_omega(px, py, pz, gf, gam, w, i0, i1, X, Y, Z, L, n1, d1, n2, d2):
     for r in range(i0 * w, i1 * w):
         acc += gam[r] * _omega_nd(n1[r], d1[r], n2[r], d2[r])
     return acc
+
+
+@njit(cache=True, inline="always")
+def _ring_scratch(nv, nrings):
+    """Scratch of :func:`_ring_parts`: X, Y, Z, L for ``nv`` vertices (and a spare) and n1,
+    d1, n2, d2 for ``nrings`` rings."""
+    return (np.zeros(nv + 1), np.zeros(nv + 1), np.zeros(nv + 1), np.ones(nv + 1),
+            np.empty(nrings), np.empty(nrings), np.empty(nrings), np.empty(nrings))
 
 
 @njit(cache=True, inline="always")
