@@ -25,7 +25,8 @@ half model) and the body doublets μ; the body sources are known, σ = n·v_b (e
   part is solved on one panel of each mirror pair (:meth:`PanelBody.half_system`,
   ``D_h = D_same + D_mirror``, the exact reduction): ``A_bw`` and Φ_wake are evaluated at
   half the collocation points and ``Z`` costs a quarter; the sources' part ``D⁻¹(-Sσ)`` is
-  solved whole (any body motion).  The residual is checked on every body row.
+  whole (any body motion), from the six unit motions' doublets built once
+  (:meth:`PanelBody.motion_response`).  The residual is checked on every body row.
 - Body pressure p_ref - p by eq. 11 with ∂Φ/∂t = -dμ/dt from the μ history
   (:class:`~insectdyn.aero.panel.PanelBodyState`, fed with the wings' and wakes' potential), the
   body wrench (eq. 12) about the body origin on the free-flyer joint (joint 1, body frame).
