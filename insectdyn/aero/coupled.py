@@ -881,11 +881,6 @@ class BodyCoupling:
         self.weights.append(w)
         return w
 
-    def motion(self) -> np.ndarray:
-        """The body's rigid motion (v, ω) at the pose, body axes: ``(6,)``."""
-        _, _, v, om = self.pose
-        return np.r_[v, om]
-
     # ----------------------------------------------------------- hooks of the solver
     def velocity_at(self, x: np.ndarray) -> np.ndarray:
         """Velocity (inertial) induced at inertial points by the previous level's body."""
@@ -949,10 +944,10 @@ class BodyCoupling:
         residual (module doc)."""
         tic = time.perf_counter()
         body, mesh = self.body, self.body.mesh
-        R, p = self.pose[:2]
-        g6, sg6, mu6 = body.motion_response()
-        u6 = self.motion()
-        sigma = g6 @ u6  # eq. 9
+        R, p, v, om = self.pose
+        sg6, mu6 = body.motion_response()
+        u6 = np.r_[v, om]  # the body's rigid motion, body axes
+        sigma = body.sources(v, om)  # eq. 9
         colloc = np.concatenate([s.colloc for s in surfaces])
         normals = np.concatenate([s.normals for s in surfaces])
         xb, nb = self.to_body(colloc), normals @ R

@@ -144,18 +144,24 @@ class PanelBody:
                 self._half = (rep, orbit, inv)
         return self._half or None
 
-    def motion_response(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The body's sources, their potential and its doublets for the six unit rigid
-        motions, built once: ``(g, S g, μ)`` each ``(n, 6)`` with ``g = (n, x × n)`` (so
-        σ = g (v, ω) for the motion v + ω × x, eq. 9) and ``D μ = -S g`` (eqs. 3, 5).  A
-        coupled model's σ, Sσ and μ for any body motion are then ``(n, 6) @ (6,)`` products
-        instead of an ``n x n`` matvec and two triangular solves a step."""
+    def sources(self, v_b, omega_b) -> np.ndarray:
+        """Source strengths σ = n·(v + ω × x) at the collocation points (eq. 9) for the rigid
+        motion (v, ω) of the body, as ``g (v, ω)`` with the unit motions' normals
+        ``g = (n, x × n)``."""
+        return self._g6 @ np.r_[v_b, omega_b]
+
+    def motion_response(self) -> tuple[np.ndarray, np.ndarray]:
+        """The potential of the sources and the doublets of the six unit rigid motions (those
+        of :meth:`sources`), built once: ``(S g, μ)`` each ``(n, 6)`` with ``D μ = -S g``
+        (eqs. 3, 5).  A coupled model's Sσ and μ for any body motion (v, ω) are then
+        ``(n, 6) @ (v, ω)`` products instead of an ``n x n`` matvec and two triangular solves
+        a step."""
         if self._motion is None:
             # column by column: matrix-vector products and single right-hand sides round the
             # same with any BLAS thread count (a Dask worker has one; see __init__)
             sg = np.column_stack([self._S @ g for g in self._g6.T])
             mu = np.column_stack([lu_solve(self._lu, -c) for c in sg.T])
-            self._motion = (self._g6, sg, mu)
+            self._motion = (sg, mu)
         return self._motion
 
     def solve_mu(self, sigma: np.ndarray, extra_potential: np.ndarray | None = None):
@@ -210,7 +216,7 @@ class PanelBody:
         if U == 0:
             raise ParameterError("freestream_b must be non-zero (it is the reference of cp)")
         vb = self.body_velocity(-w, om)
-        sigma = np.einsum("ij,ij->i", self.mesh.normals, vb)  # eq. 9
+        sigma = self.sources(-w, om)  # eq. 9
         mu = self.solve_mu(sigma)
         return self._result(sigma, mu, vb, np.zeros_like(mu), rho, cp_speed=U)
 
@@ -306,8 +312,9 @@ class PanelBodyState:
             raise ParameterError(f"t must increase from step to step, got {t} after "
                                  f"{self._t[-1] if self._t else None}")
         b = self.body
-        vb = b.body_velocity(_vec3("v_body_b", v_body_b), _vec3("omega_b", omega_b))
-        sigma = np.einsum("ij,ij->i", b.mesh.normals, vb)
+        v, om = _vec3("v_body_b", v_body_b), _vec3("omega_b", omega_b)
+        vb = b.body_velocity(v, om)
+        sigma = b.sources(v, om)  # the coupled model's σ to the bit
         mu = b.solve_mu(sigma, extra_potential) if mu is None else b._strengths(sigma, mu)[1]
         dmu = self._dmu_dt(float(t), mu)
         self._t = (self._t + [float(t)])[-2:]

@@ -563,17 +563,18 @@ def test_clustered_body_velocity_converges_to_the_panel_sum(hawkmoth):
 
 def test_coupling_building_blocks_equal_their_definitions(hawkmoth):
     """The coupled model's per-step shortcuts against what they replace, to round-off:
-    ``motion_response`` (σ = g (v, ω) of ``body_velocity``, S g, and μ solving D μ = -S g for
-    a motion) and ``normal_velocity_coupling`` (the contractions of ``velocity_matrices``
-    with the points' normals, the sources and a μ), at points from the wing root to 5 cm."""
+    ``sources`` (σ = n·v of ``body_velocity``), ``motion_response`` (S g and μ solving
+    D μ = -S g for a motion) and ``normal_velocity_coupling`` (the contractions of
+    ``velocity_matrices`` with the points' normals, the sources and a μ), at points from the
+    wing root to 5 cm."""
     from insectdyn.aero.mesh import body_mesh
 
     body = PanelBody(body_mesh(hawkmoth, 24, 16))
-    g, sg, mu6 = body.motion_response()
+    sg, mu6 = body.motion_response()
     u6 = np.array([-3.0, 0.2, 0.4, 1.5, -4.0, 0.7])
     sigma = np.einsum("ij,ij->i", body.mesh.normals, body.body_velocity(u6[:3], u6[3:]))
     S, D = body.influence_matrices
-    assert np.abs(g @ u6 - sigma).max() < 1e-13 * np.abs(sigma).max()
+    assert np.abs(body.sources(u6[:3], u6[3:]) - sigma).max() < 1e-13 * np.abs(sigma).max()
     assert np.abs(sg @ u6 - S @ sigma).max() < 1e-12 * np.abs(S @ sigma).max()
     mu = body.solve_mu(sigma)
     assert np.abs(mu6 @ u6 - mu).max() < 1e-11 * np.abs(mu).max()
