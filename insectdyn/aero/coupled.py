@@ -37,8 +37,9 @@ half model) and the body doublets μ; the body sources are known, σ = n·v_b (e
   at most 32 that act through their multipole beyond the opening criterion
   :data:`BODY_THETA` (:meth:`PanelBody.induced_velocity`; error 1.6e-4 of the largest
   velocity against the panel-by-panel sum, below that sum's own far-field error, tested).
-  A convected wake vertex within ``push_offset`` δ of the surface (default: the median body
-  panel diameter, so that the panels resolve the pushed filament's field) or inside it is
+  A convected wake vertex within ``push_offset`` δ of the surface (default: the fade length
+  L_f, the median panel diameter of the default body mesh, so that the panels resolve the
+  pushed filament's field, the same distance at every mesh) or inside it is
   pushed out along a continuous soft normal to a distance δ·:func:`push_profile` of its soft
   signed distance (from inside: about δ/2), continuous in the vertex so that the trims'
   residual is (:meth:`BodyCoupling.push_out`); the vertices of that band found inside are
@@ -93,17 +94,22 @@ abdomen points differs by one ring's Γ, 0.060 m²/s, the body force at one step
 averaged trim stalls at 2.8e-3).  The hard clip of the wing's root panels is a second jump
 (a 2 x 4 root panel is 1/8 of the wing).  With ``wake_fade`` every ring near the body gets a
 weight (:class:`RingFade`) that is 0 while its sheet is within 0.1 D of the surface (D the
-median panel diameter) and 1 beyond (0.1 + wake_fade) D, a C¹ ramp between, every part
-continuous in the ring's vertices.  A wake ring's circulation in the wake potential seen by the
-body is multiplied by it; a bound ring's Neumann row i becomes
-``w_i (row i) + (1 - w_i) a_ii Γ_i = 0`` (a_ii ring i's own normal-wash), so Γ_i goes to 0
-continuously where the hard clip (kept: corners or collocation point inside) jumped.  The
+median panel diameter: a margin for the inset of the collocation points) and 1 beyond
+0.1 D + wake_fade L_f, a C¹ ramp between, every part continuous in the ring's vertices; L_f is
+the fade length
+(:attr:`CoupledUVLMBody.fade_length`), the median panel diameter D of the default 32 x 20 body
+mesh at every mesh, so that the faded model does not change with the mesh (with the band in
+each mesh's own D it did; docs/validation/panel.md sec. 5, item 8).  A wake ring's
+circulation in the wake potential seen by the body is multiplied by it; a bound ring's
+Neumann row i becomes ``w_i (row i) + (1 - w_i) a_ii Γ_i = 0`` (a_ii ring i's own
+normal-wash), so Γ_i goes to 0 continuously where the hard clip (kept: corners or collocation
+point inside) jumped.  The
 body's potential, μ, the loads and the trims' residual are then continuous (tested), and the
 joint system is solved as exactly (its Dirichlet rows with the faded wake vanish to 1e-10,
 tested).  A faded wake ring still acts
 on the wings and the wake, and the body still convects it; what is dropped is the body's
-response to the wake within about (1.1 + wake_fade) D of its surface, which constant-strength
-panels of size D do not resolve anyway, and the wing root within 1.1 D of the body.  With it
+response to the wake within about 0.1 D + wake_fade L_f of its surface, which constant-strength
+panels of the default size do not resolve anyway, and the wing root as near the body.  With it
 the averaged trims at 2 m/s converge (quick lattice 2.2e-8 in 11 evaluations, default 3.4e-8
 in 13) and at 3 m/s (quick, 5e-9 in 15), the periodic ones at 2 and 3 m/s (quick).  On by
 default (``wake_fade=1.0``): without it the trims stall on the jumps and the hover loads follow
@@ -122,6 +128,7 @@ from dataclasses import replace
 import numpy as np
 from numba import njit, prange
 from scipy.linalg import lu_solve
+from threadpoolctl import ThreadpoolController
 
 from insectdyn.aero import kernels
 from insectdyn.aero import panel_kernels as pk
@@ -577,6 +584,9 @@ def _solid_harmonics(x: np.ndarray, degree: int) -> np.ndarray:
 #: Sample points per edge of each triangle of a wake ring in the ring-body proximity test
 #: (:func:`_ring_fade`): (n + 1)(n + 2)/2 a triangle.
 FADE_SAMPLES = 12
+#: The body mesh (n_axial, n_circ) whose median panel diameter is the fade length of every mesh
+#: of the body (:attr:`CoupledUVLMBody.fade_length`): the default mesh.
+FADE_MESH = (32, 20)
 
 
 @njit(cache=True, parallel=True)
@@ -688,15 +698,23 @@ class RingFade:
 
     Args:
         mesh: the closed body mesh (body frame).
-        width: ramp width in median panel diameters (> 0).
-        s0: the inner edge of the ramp in median panel diameters (>= 0): a margin for the
-            grid's interpolation error, so that a sheet through a collocation point (slightly
-            inside the surface) has weight 0.
+        width: ramp width in units of ``length`` (> 0).
+        s0: the inner edge of the ramp in median panel diameters D of ``mesh`` (>= 0): a
+            margin for the grid's interpolation error and the collocation points' inset (both
+            shrink with D), so that a sheet through a collocation point (slightly inside the
+            surface) has weight 0.
+        length: the unit of ``width`` in metres (default: the median panel diameter D of
+            ``mesh``); :class:`CoupledUVLMBody` gives its :attr:`~CoupledUVLMBody.fade_length`,
+            the same for every mesh of a body, so that the faded model is the same physical
+            model at every mesh resolution.
     """
 
-    def __init__(self, mesh: SurfaceMesh, width: float = 1.0, s0: float = 0.1):
+    def __init__(self, mesh: SurfaceMesh, width: float = 1.0, s0: float = 0.1,
+                 length: float | None = None):
         D = float(np.median(mesh.diameters))
-        self.width = require_range("wake_fade", width, 0.0, 100.0, lo_open=True) * D
+        length = D if length is None else require_range("length", length, 0.0, 1.0,
+                                                        lo_open=True)
+        self.width = require_range("wake_fade", width, 0.0, 100.0, lo_open=True) * length
         self.s0 = float(s0) * D
         self.h = 0.5 * D
         margin = self.s0 + self.width + 2.0 * self.h
@@ -1098,6 +1116,22 @@ class _CoupledSolver(UVLMSolver):
         return loads
 
 
+_BLAS: list = []  # the ThreadpoolController, made at the first step (numpy's and scipy's
+# OpenBLAS are loaded by then: the body's LU factorisation at bind)
+
+
+def _one_blas_thread():
+    """A context in which BLAS (numpy's and scipy's OpenBLAS) runs on one thread: a coupled
+    step's products and LU solves are small (n ≈ 640), and OpenBLAS's threads, which spin after
+    each call, took the cores from numba's parallel kernels (one process on 2 cores: 3
+    wingbeats at 2 m/s 6.71 s with OpenBLAS's default 2 threads, 2.49 s with 1;
+    benchmarks/README.md, "OpenBLAS threads"). Dask's workers run with one BLAS thread already,
+    so serial and Dask runs now compute alike."""
+    if not _BLAS:
+        _BLAS.append(ThreadpoolController())
+    return _BLAS[0].limit(limits=1, user_api="blas")
+
+
 class CoupledUVLMBody(UVLMAero):
     """UVLM wings, their wakes and the panel body as one system; ``aero="uvlm+body"``.
 
@@ -1122,14 +1156,22 @@ class CoupledUVLMBody(UVLMAero):
             :data:`WAKE_FAR_RATIO` body radii by its :class:`HarmonicFarField` (exact values
             at a few body points, solid harmonics to degree :data:`WAKE_FAR_DEGREE`); False:
             every body point sees every ring.
-        wake_fade: a width in median body panel diameters (default 1.0): a wake ring whose
-            sheet comes within 0.1 + ``wake_fade`` diameters of the body surface is faded
-            out of the body's wake potential, and a bound ring likewise out of the wing system
-            (:class:`RingFade`; module doc, "Wake rings at the body"), which makes the trims'
-            residual continuous in the kinematics; None: off, every wake ring enters the
-            body's wake potential with its circulation and the wing's root panels are clipped
-            by the hard test (trims stall on the jumps, hover loads follow the push-out
-            offset: docs/validation/panel.md sec. 5, items 5 and 6).
+        wake_fade: a width in units of :attr:`fade_length` (default 1.0): a wake ring whose
+            sheet comes within 0.1 D (D the mesh's median panel diameter) plus ``wake_fade``
+            fade lengths of the body surface is faded out of the body's wake potential, and a
+            bound ring likewise out of the wing system (:class:`RingFade`; module doc, "Wake
+            rings at the body"), which makes the trims' residual continuous in the
+            kinematics; None: off, every wake ring enters the body's wake potential with its
+            circulation and the wing's root panels are clipped by the hard test (trims stall
+            on the jumps, hover loads follow the push-out offset: docs/validation/panel.md
+            sec. 5, items 5 and 6).
+
+    ``fade_length`` (set by :meth:`bind`, metres): the median panel diameter of the model's
+    body at the default mesh (:data:`FADE_MESH`, 32 x 20), whatever mesh is in use; the unit of
+    the fade band's width and of the push-out offset, so that both are the same distances
+    from the body at every mesh and a finer mesh converges to the same faded model (with them
+    in each mesh's own diameters, the model itself changed with the mesh:
+    docs/validation/panel.md sec. 5, item 8).  At the default mesh it is that mesh's D, as before.
 
     The wrench on joint 1 is the body's (about the body origin, body frame); the wing joints
     carry the wings' as in :class:`UVLMAero`.  ``coupling`` (:class:`BodyCoupling`) holds the
@@ -1166,13 +1208,16 @@ class CoupledUVLMBody(UVLMAero):
         self.wings = bool(wings)
         self.panel_body: PanelBody | None = None
         self.ring_fade: RingFade | None = None
+        self.fade_length: float | None = None
         self.coupling: BodyCoupling | None = None
 
     def bind(self, model) -> CoupledUVLMBody:
         mesh = self._mesh if self._mesh is not None else body_mesh(model, self.n_axial,
                                                                    self.n_circ)
         self.panel_body = PanelBody(mesh)  # influence matrices + LU once per bound model
-        self.ring_fade = None if self.wake_fade is None else RingFade(mesh, self.wake_fade)
+        self.fade_length = float(np.median(body_mesh(model, *FADE_MESH).diameters))
+        self.ring_fade = (None if self.wake_fade is None else
+                          RingFade(mesh, self.wake_fade, length=self.fade_length))
         super().bind(model)
         if self.options.load_method != "bernoulli":
             raise ParameterError("uvlm+body: options.load_method must be 'bernoulli' (the body's "
@@ -1182,11 +1227,12 @@ class CoupledUVLMBody(UVLMAero):
 
     def _make_solver(self) -> UVLMSolver:
         pf = self.model.geometry.planform
-        # assumed: push-out offset = the median body panel diameter, so that a pushed wake
-        # filament is as far from the surface as the panels are wide (the panels resolve its
-        # field); with the wake's core r0 (0.45 mm) instead the 4 m/s body means moved by more
+        # assumed: push-out offset = the fade length (the median panel diameter of the default
+        # body mesh), so that a pushed wake filament is as far from the surface as the default
+        # panels are wide (they resolve its field) and as far at every mesh; with the wake's
+        # core r0 (0.45 mm) instead the 4 m/s body means moved by more
         # (docs/validation/panel.md sec. 5)
-        offset = float(np.median(self.panel_body.mesh.diameters))
+        offset = self.fade_length
         self.coupling = BodyCoupling(self.panel_body, self.options.rho, self.n_gauss,
                                      float(np.max(pf.y) - np.min(pf.y)), offset,
                                      self.wake_potential, self.wake_theta, self.wake_far,
@@ -1201,6 +1247,10 @@ class CoupledUVLMBody(UVLMAero):
                 np.array(v[3:6], dtype=float))
 
     def commit(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        with _one_blas_thread():
+            self._commit(t, q, v)
+
+    def _commit(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         c = self.coupling
         if c is None:
             raise ParameterError("uvlm+body: commit before bind(model)")

@@ -71,16 +71,35 @@ class Root(NamedTuple):
     jacobian: np.ndarray | None
 
 
-#: A Levenberg–Marquardt solve (:func:`levenberg_marquardt`) is stalled, and stops with its best
-#: iterate, when its best ‖r‖₂ fell by less than the factor STALL_FACTOR over the last
-#: STALL_JACOBIANS Jacobians' worth of evaluations (``STALL_JACOBIANS (n + 1)``).  Measured on
-#: the UVLM's periodic trims (MINPACK's part, n = 7, 40 evaluations a window): at 4 m/s, which
-#: has no root with the default inputs, ‖r‖₂ falls from 3.5e-3 to 1.7537e-3 in 180 evaluations
+#: A solve by simulation is stalled, and stops with its best iterate, when its best ‖r‖₂ fell by
+#: less than the factor STALL_FACTOR over the last STALL_JACOBIANS Jacobians' worth of
+#: evaluations (``STALL_JACOBIANS (n + 1)``), in both Levenberg–Marquardt solvers below.
+#: Measured on the UVLM's periodic trims (n = 7, 40 evaluations a window): at 4 m/s, which has no
+#: root with the default inputs, ‖r‖₂ falls from 3.5e-3 to 1.7537e-3 in 180 MINPACK evaluations
 #: and then by 4e-5 relative in the last 80 (the rule stops it at 187 of 260); at 3 m/s, which
-#: converges to 2e-15 after a slow phase (0.121 to 0.074 in 80 evaluations), every window of 40
-#: gains more than 10 %.
+#: converges after a slow phase (MINPACK: 0.121 to 0.074 in 80 evaluations; the Broyden LM: 0.092
+#: to 0.057 in evaluations 59 to 99, then to 1.3e-8 at 153), every window of 40 gains more than
+#: 10 %.
 STALL_FACTOR = 1.02
 STALL_JACOBIANS = 5
+
+
+class _StallWatch:
+    """The best ‖r‖₂ of a solve after each of its evaluations, and whether it is stalled
+    (:data:`STALL_FACTOR` over :data:`STALL_JACOBIANS` ``(n + 1)`` evaluations)."""
+
+    def __init__(self, n: int) -> None:
+        self.window = STALL_JACOBIANS * (n + 1)
+        self.best: tuple[np.ndarray | None, np.ndarray | None, float] = (None, None, np.inf)
+        self.history: list[float] = []
+
+    def stalled(self, z: np.ndarray, r: np.ndarray | None) -> bool:
+        """Record the evaluation (``r`` None: a failed one) and tell whether the solve stalled."""
+        if r is not None and (norm := float(np.linalg.norm(r))) < self.best[2]:
+            self.best = (np.array(z, float), r, norm)
+        self.history.append(self.best[2])
+        h, w = self.history, self.window
+        return len(h) > w and h[-1] > h[-1 - w] / STALL_FACTOR
 
 
 class _StalledError(Exception):
@@ -99,26 +118,21 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
     core, the averaged Jacobian had condition 1e4 and Newton's coarser difference steps gave
     no descent direction at residual 6e-4, where LM reached 2e-14 in 14 steps). A step that
     breaks the UVLM's shedding rule counts as a large residual, so the trust region shrinks.
-    ``max_evaluations`` bounds the LM steps (each Jacobian costs ``len(z0)`` more
-    evaluations). A stalled solve (:data:`STALL_FACTOR`, :data:`STALL_JACOBIANS`) stops with
-    its best iterate (least ‖r‖₂, what LM minimises) and no Jacobian. Returns a :class:`Root`
-    (its Jacobian MINPACK's last difference one)."""
+    ``max_evaluations`` bounds the residual evaluations, Jacobian columns included. A stalled
+    solve (:class:`_StallWatch`) stops with its best iterate (least ‖r‖₂, what LM minimises)
+    and no Jacobian. Returns a :class:`Root` (its Jacobian MINPACK's last difference one)."""
     count = [0]
-    window = STALL_JACOBIANS * (len(z0) + 1)
-    best: list = [None, None, np.inf]  # z, r, ‖r‖₂ of the best evaluation
-    history: list[float] = []  # the best ‖r‖₂ after each evaluation
+    watch = _StallWatch(len(z0))
 
     def safe(z: np.ndarray) -> np.ndarray:
         count[0] += 1
+        if count[0] > max_evaluations:
+            raise _StalledError
         try:
             r = np.asarray(residual(z), float)
         except StepRejected:  # only a rejected time step; bad input reaches the user
             return np.full(len(z0), 10.0)
-        norm = float(np.linalg.norm(r))
-        if norm < best[2]:
-            best[:] = [np.array(z, float), r, norm]
-        history.append(best[2])
-        if len(history) > window and history[-1] > history[-1 - window] / STALL_FACTOR:
+        if watch.stalled(z, r):
             raise _StalledError
         return r
 
@@ -126,7 +140,10 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
         sol = least_squares(safe, z0, x_scale=scale, diff_step=1e-6, method="lm",
                             xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_evaluations)
     except _StalledError:
-        return Root(best[0], best[1], count[0], None)
+        z, r, _ = watch.best
+        if z is None:  # no step of the budget had a residual
+            return Root(np.array(z0, float), np.full(len(z0), np.inf), max_evaluations, None)
+        return Root(z, r, min(count[0], max_evaluations), None)
     r = residual(sol.x) if np.max(np.abs(sol.fun)) < 10.0 else sol.fun
     return Root(sol.x, np.asarray(r), count[0] + 1, np.asarray(sol.jac))
 
@@ -159,16 +176,23 @@ def broyden_levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0
     spends ``len(z0)`` more per Jacobian. ``jacobian``: a first Jacobian instead of the first
     difference one (e.g. the one a neighbouring problem's solve ended with: the wings-only
     trim's for the trim with the body), treated like a Broyden-updated one: differenced afresh
-    when two steps in a row fail with it. Returns a :class:`Root`."""
+    when two steps in a row fail with it. A stalled solve (:class:`_StallWatch`) stops with its
+    iterate, the best one (a step is taken only where it lowers ‖r‖). Returns a
+    :class:`Root`."""
     count = [0]
+    watch = _StallWatch(len(z0))
 
     def call(z: np.ndarray) -> np.ndarray | None:
         count[0] += 1
         try:
             r = np.asarray(residual(z), float)
         except (StepRejected, FloatingPointError):
-            return None
-        return r if np.all(np.isfinite(r)) else None
+            r = None
+        r = r if r is not None and np.all(np.isfinite(r)) else None
+        stalled[0] = watch.stalled(z, r)
+        return r
+
+    stalled = [False]
 
     scale = np.asarray(scale, float)
     steps = rel_step * scale
@@ -181,7 +205,7 @@ def broyden_levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0
         J = np.array(jacobian, float)
         if J.shape != (len(r), len(z)):
             raise ValueError(f"jacobian: shape {J.shape}, expected {(len(r), len(z))}")
-    while np.max(np.abs(r)) > tol and count[0] < max_evaluations:
+    while np.max(np.abs(r)) > tol and count[0] < max_evaluations and not stalled[0]:
         if J is None:
             if count[0] + len(z) >= max_evaluations:
                 break

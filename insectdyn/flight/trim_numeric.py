@@ -10,15 +10,17 @@ Newton–Broyden + MINPACK LM it replaced, with the UVLM at 40 steps: the same a
 0, 1 and 2 m/s (f to 1e-6 Hz, angles to 1e-5°) in 16, 15 and 15 evaluations (14, 15, 21 before),
 the periodic orbit at 1 m/s in 21 evaluations (66), and at 3 and 4 m/s, where no averaged trim
 is found, a lower residual in at most ``max_evaluations`` (0.033 and 0.16 in 60 and 59; before
-0.036 and 0.29 after 125 and 85). Where the periodic solve stalls with the updated Jacobian it
-is finished by MINPACK's LM with fresh difference Jacobians
-(:func:`~insectdyn.flight.solvers.levenberg_marquardt`): at 3 m/s the Broyden LM stopped at
-0.079 and MINPACK's LM from there converged to 2e-15 in 136 evaluations; where MINPACK's LM
-stalls too (no root: at 4 m/s with the default inputs its ‖r‖₂ gained 4e-5 relative in the
-last 80 of its 260 evaluations) it stops by the stall rule of
-:data:`~insectdyn.flight.solvers.STALL_FACTOR` with its best iterate and the Broyden Jacobian.
-The wake is carried
-from wingbeat to wingbeat:
+0.036 and 0.29 after 125 and 85). Each solve stops when it converges, when it stalls (its best
+‖r‖₂ gains less than :data:`~insectdyn.flight.solvers.STALL_FACTOR` over
+:data:`~insectdyn.flight.solvers.STALL_JACOBIANS` Jacobians' worth of evaluations) or at
+``max_evaluations``; the budget is a safeguard, the stall rule the working stop: at 3 m/s the
+periodic Broyden LM, given 60 evaluations, stopped at 0.079 and needed MINPACK's LM (263 more,
+fresh difference Jacobians) to converge; with no cut at 60 it converges by itself, through a slow
+phase, in 158 (211 in all with the averaged solve, against 383). Where the Broyden LM stalls
+the periodic solve is finished by MINPACK's LM
+(:func:`~insectdyn.flight.solvers.levenberg_marquardt`), which stops by the same rule where
+there is no root (at 4 m/s with the default inputs both stall at ‖r‖ 1.63e-3) with its best
+iterate and the Broyden Jacobian. The wake is carried from wingbeat to wingbeat:
 
 - ``"averaged"``: the tethered wingbeat mean of the last of ``1 + warmup`` wingbeats;
 - ``"periodic"``: free flight for ``warmup`` wingbeats from the unknown state, then the residual
@@ -194,7 +196,7 @@ def _warm_start(initial: TrimResult | None, method: str) -> bool:
 def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
                  method: str = "periodic", initial: TrimResult | None = None,
                  n_steps: int = 40, warmup: int | None = None, tol: float = 1e-7,
-                 max_evaluations: int = 60, progress: Progress = no_progress) -> TrimResult:
+                 max_evaluations: int = 300, progress: Progress = no_progress) -> TrimResult:
     """Trim with any aerodynamic model (module docstring); ``initial`` (default: the CasADi
     quasi-steady periodic trim) gives the starting point and the kinematics shape.
 
@@ -203,7 +205,8 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
     that is a periodic trim by simulation (:func:`_warm_start`: the wings-only trim at the same
     speed, for the trim with the body) starts the periodic solve at its unknowns with its
     Jacobian, with no averaged solve and no difference Jacobian first.
-    ``max_evaluations`` bounds the residual evaluations of each solve. ``warmup`` (default 1
+    ``max_evaluations`` bounds the residual evaluations of each solve (a safeguard: the solves
+    stop when they stall, :data:`~insectdyn.flight.solvers.STALL_FACTOR`). ``warmup`` (default 1
     for a stateful model, 0 for a stateless one): wingbeats flown before the residual's
     wingbeat. ``progress`` is called after every residual
     evaluation. The latest averaged solve is remembered (:func:`_averaged_solve`): the averaged
@@ -244,8 +247,8 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
                                                       jacobian=jac)
         it += it_p
         if not np.max(np.abs(r)) <= tol:
-            # the Broyden-updated Jacobian can stall where fresh ones do not: at 3 m/s (UVLM)
-            # it stopped at 0.079 and MINPACK's LM from there reached 2e-15 in 136 evaluations
+            # fresh difference Jacobians where the Broyden-updated one stalled (module doc); at
+            # --quick resolution in hover this finds the orbit the Broyden LM stalled short of
             progress("trim periodic: Broyden LM stalled, finishing with MINPACK LM")
             z, r, it_p, jac_lm = levenberg_marquardt(res, z, scale, tol, max_evaluations)
             it += it_p

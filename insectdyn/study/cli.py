@@ -70,8 +70,7 @@ def add_parser(sub) -> None:
                    help="output folder (default results/); reruns reuse its finished tasks")
     p.add_argument("--aero", nargs="+", default=None,
                    help=f"wing models, one folder each, of {', '.join(names)} (default: "
-                        f"{' '.join(_default_models())}; uvlm+body is opt-in: its periodic "
-                        "trims converge at 0-3 m/s; with uvlm 8 min on 2 cores)")
+                        f"{' '.join(_default_models())})")
     p.add_argument("--quick", action="store_true",
                    help="coarse resolution for trying things (UVLM 2 x 4 panels a wing, fewer "
                         "steps per wingbeat), into OUT/quick/, never mixed with the default")

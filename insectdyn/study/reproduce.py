@@ -55,14 +55,13 @@ from insectdyn.viz.figures import (
 
 SPEEDS = (0.0, 1.0, 2.0, 3.0, 4.0)
 PAPER_MODELS = ("qs", "qs+body", "uvlm", "uvlm+body")
-DEFAULT_MODELS = ("qs", "qs+body", "uvlm")
-"""What ``insectdyn reproduce`` runs without ``--aero``: the paper's models less ``uvlm+body``
-(``--aero uvlm uvlm+body`` runs it; the tables mark its rows when it is not run). Its tasks
-start from the ``uvlm`` trim at their speed (:func:`~insectdyn.study.tasks.start_model`); its
-periodic trims converge at the default resolution at 0-3 m/s, not at 4 m/s: the ten tasks
-took 8 minutes on 2 idle cores (18 before the stall rule of the trims' MINPACK solve and the
-faster coupled step), more than the rest of the study together (docs/validation.md, "The
-paper's study with `uvlm+body`")."""
+DEFAULT_MODELS = PAPER_MODELS
+"""What ``insectdyn reproduce`` runs without ``--aero``: the paper's four models. The
+``uvlm+body`` tasks start from the ``uvlm`` trim at their speed
+(:func:`~insectdyn.study.tasks.start_model`); at the default resolution its periodic trims
+converge at 0-3 m/s, not at 4 m/s (neither do the wings alone's there, with the default
+inputs), and its ten tasks with ``uvlm`` take most of the study's time (docs/validation.md,
+"The paper's study with `uvlm+body`")."""
 
 QUICK_OPTIONS = {"nc": 2, "ns": 4}
 """``--quick``: the model options a coarse run passes where the model's class takes them (the

@@ -492,6 +492,30 @@ def _ring_through_the_abdomen(mesh, z):
     return g
 
 
+def test_fade_band_and_push_out_are_the_same_distances_at_every_body_mesh(hawkmoth):
+    """The fade band's width and the push-out offset are in metres (the fade length: the
+    median panel diameter of the default 32 x 20 mesh), not in each mesh's own panel
+    diameters (the band's inner edge, a numerical margin, is), so that a finer mesh converges
+    to the same faded model
+    (docs/validation/panel.md sec. 5, item 8); at the default mesh they are that mesh's
+    diameter, exactly as before."""
+    from insectdyn.aero.coupled import FADE_MESH  # noqa: PLC0415
+    from insectdyn.aero.mesh import body_mesh  # noqa: PLC0415
+
+    L = float(np.median(body_mesh(hawkmoth, *FADE_MESH).diameters))
+    seen = []
+    for n_axial, n_circ in ((12, 8), FADE_MESH, (48, 30)):
+        aero = CoupledUVLMBody(nc=2, ns=4, n_axial=n_axial, n_circ=n_circ,
+                               wake_fade=0.5).bind(hawkmoth)
+        aero.reset()
+        D = float(np.median(aero.panel_body.mesh.diameters))  # the mesh's own
+        assert aero.fade_length == L
+        assert aero.ring_fade.width == 0.5 * L and aero.ring_fade.s0 == 0.1 * D
+        assert aero.coupling.push_offset == L
+        seen.append(D)
+    assert seen[0] > 1.4 * L and seen[1] == L and seen[2] < 0.75 * L  # the meshes differ
+
+
 def test_ring_fade_makes_the_wake_potential_on_the_body_continuous(hawkmoth):
     """A wake ring that spans the abdomen with its vertices outside (item 4 of panel.md sec. 5)
     moved vertically through the body: its unit potential at the collocation points jumps by

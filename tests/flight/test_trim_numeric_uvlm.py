@@ -54,13 +54,15 @@ def test_levenberg_marquardt_solves_ill_conditioned_system_and_counts_all_evalua
     assert n == res.n
 
 
-def test_levenberg_marquardt_stops_a_stalled_solve_with_its_best_iterate():
+@pytest.mark.parametrize("solver", [levenberg_marquardt, broyden_levenberg_marquardt])
+def test_a_stalled_solve_stops_with_its_best_iterate(solver):
     """A residual with no root (‖r‖ >= 1, its minimum at the origin) and simulation-like noise
     of 1e-9: MINPACK alone runs 458 evaluations of its 1000 (measured) without reaching a
-    termination test; with the stall rule (best ‖r‖ down by less than STALL_FACTOR over
-    STALL_JACOBIANS (n + 1) evaluations) it stops after at most three such windows, returns the
-    best of all evaluations (the smallest ‖r‖₂ seen, counted as evaluated) and no Jacobian.
-    The ill-conditioned solvable system above still converges to 1e-12 under the rule."""
+    termination test, the Broyden LM its 1000; with the stall rule (best ‖r‖ down by less than
+    STALL_FACTOR over STALL_JACOBIANS (n + 1) evaluations) each stops after at most three such
+    windows and returns the best of all evaluations (the smallest ‖r‖₂ seen, counted as
+    evaluated); MINPACK's stalled solve has no Jacobian. The ill-conditioned solvable system
+    below still converges to 1e-12 under the rule."""
     from insectdyn.flight.solvers import STALL_JACOBIANS
 
     seen = []
@@ -72,11 +74,23 @@ def test_levenberg_marquardt_stops_a_stalled_solve_with_its_best_iterate():
         return r
 
     res = _Counted(f)
-    root = levenberg_marquardt(res, np.array([0.8, 0.5, 0.2]), np.ones(3), 1e-7, 1000)
+    root = solver(res, np.array([0.8, 0.5, 0.2]), np.ones(3), 1e-7, 1000)
     assert root.evaluations == res.n <= 3 * STALL_JACOBIANS * 4
-    assert root.jacobian is None
+    assert (root.jacobian is None) == (solver is levenberg_marquardt)
     assert np.linalg.norm(root.r) == min(seen) < 1.01
     assert np.array_equal(root.r, f(root.z))
+
+
+def test_levenberg_marquardt_keeps_to_its_evaluation_budget():
+    """``max_evaluations`` counts every residual evaluation, Jacobian columns included (scipy's
+    ``max_nfev`` for ``method="lm"`` does not): a solve that needs more stops at the budget
+    with its best iterate."""
+    f, root = _ill_conditioned()
+    res = _Counted(f)
+    out = levenberg_marquardt(res, root + np.array([0.5, 0.01, -0.01]), np.array([1.0, 0.1, 0.1]),
+                              1e-12, 6)
+    assert out.evaluations == res.n == 6
+    assert np.max(np.abs(out.r)) > 1e-12 and np.array_equal(out.r, f(out.z))
 
 
 def _ill_conditioned():

@@ -4,9 +4,10 @@ files.
 
 Runtime: the quasi-steady pair (`qs`, `qs+body`) runs at all five speeds (~20 s of CPU), with
 the inputs sections: the qs trim sensitivity units and the pair again with the calibrated
-preset; the UVLM joins at 1 and 2 m/s only (~15 s, without the inputs sections): at --quick its
-periodic trim at 0 m/s still takes about 45 s of CPU (hundreds of simulated wingbeats without
-converging). The marks are also exercised by trims made to fail."""
+preset; the default models, all four, run at 1 and 2 m/s only (~55 s on 2 cores, without the
+inputs sections): at --quick the UVLM's periodic trim at 0 m/s takes 375 evaluations (MINPACK's
+LM finds the orbit after the Broyden LM stalls). The marks are also exercised by trims made to
+fail."""
 
 import csv
 import json
@@ -16,7 +17,7 @@ import numpy as np
 import pytest
 
 from insectdyn import trim_sensitivity
-from insectdyn.aero import UVLMAero, available_models
+from insectdyn.aero import UVLMAero
 from insectdyn.aero.frame import AeroFrame
 from insectdyn.cli import main
 from insectdyn.errors import ConvergenceError
@@ -48,29 +49,36 @@ def quick_study(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def quick_uvlm(tmp_path_factory):
-    """The default paper models (uvlm+body is opt-in: not run here) at 1 and 2 m/s."""
+    """The default paper models, all four, at 1 and 2 m/s."""
     root = tmp_path_factory.mktemp("paper_uvlm")
     assert main(["reproduce", "--out", str(root), "--quick", "--quiet", "--speeds", "1", "2",
                  "--no-inputs"]) == 0
     return root / "quick"
 
 
-def test_quick_study_with_the_uvlm_pair(quick_uvlm):
-    """The UVLM pair's rows are converged or marked, Fig. 2 is drawn from the recorded frames,
-    a with-body member that is not run is said to be missing, and why."""
+def test_quick_study_with_the_uvlm_pair(quick_uvlm, quick_study):
+    """The default models are the paper's four: the UVLM pair's rows are converged or marked,
+    each ``uvlm+body`` task started from the ``uvlm`` trim at its speed, Fig. 2 is drawn from
+    the recorded frames; a model that is not run (the UVLM pair in the qs-only study) is said
+    to be missing, and why."""
     data = json.loads((quick_uvlm / "results.json").read_text())
     assert (quick_uvlm / data["figures"]["fig2"]).read_bytes()[:8] == PNG
     assert (quick_uvlm / data["figures"]["fig3 uvlm / uvlm+body"]).read_bytes()[:8] == PNG
-    for r in data["models"]["uvlm"]["tasks"]:
-        st = task_status(r)
-        assert st["mark"] or (r["trim"]["converged"] and "floquet" in r), r["speed"]
-        assert st["mark"] == "" or st["note"]
-    files = _task_files(quick_uvlm / "uvlm")
-    assert data["models"]["uvlm"]["tasks"] == [files["uvlm_1.00_quick"],
-                                               files["uvlm_2.00_quick"]]
-    assert all(r["trim"]["n_steps"] == 16 for r in files.values() if r["trim"]["converged"])
-    assert data["models"]["uvlm+body"]["state"] == "not run (not in --aero)"
-    assert "`uvlm+body`: not run (not in --aero)" in (quick_uvlm / "table1_pairs.md").read_text()
+    for aero in ("uvlm", "uvlm+body"):
+        files = _task_files(quick_uvlm / aero)
+        assert data["models"][aero]["tasks"] == [files[f"{aero}_1.00_quick"],
+                                                 files[f"{aero}_2.00_quick"]]
+        for r in files.values():
+            st = task_status(r)
+            assert st["mark"] or (r["trim"]["converged"] and "floquet" in r), (aero, r["speed"])
+            assert st["mark"] == "" or st["note"]
+            assert r["trim"]["n_steps"] == 16 or not r["trim"]["converged"]
+    starts = json.loads(next((quick_uvlm / "uvlm+body" / "tasks").glob("*.json")).read_text())
+    assert starts["task"]["start"] == "uvlm"
+    table = (quick_uvlm / "table1_pairs.md").read_text()
+    assert "not run" not in table
+    qs_only = json.loads((quick_study / "results.json").read_text())
+    assert qs_only["models"]["uvlm+body"]["state"] == "not run (not in --aero)"
 
 
 def test_quick_study_writes_every_table_and_figure(quick_study):
@@ -459,11 +467,12 @@ def test_fig2_pair_draws_both_halves_or_says_why(tmp_path):
     assert (int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")) == (480, 260)
 
 
-def test_default_models_are_the_paper_models_less_the_opt_in_one():
+def test_default_models_are_the_paper_models():
     from insectdyn.study.cli import _default_models
+    from insectdyn.study.reproduce import DEFAULT_MODELS, PAPER_MODELS
 
-    assert _default_models() == ["qs", "qs+body", "uvlm"]
-    assert "uvlm+body" in available_models()  # registered, run with --aero uvlm+body
+    assert DEFAULT_MODELS == PAPER_MODELS
+    assert _default_models() == ["qs", "qs+body", "uvlm", "uvlm+body"]
 
 
 def test_task_status_marks():
