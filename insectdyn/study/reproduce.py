@@ -143,10 +143,10 @@ def _compute(model: InsectModel, studies: Sequence[_ModelStudy],
              executor: SerialExecutor | DaskExecutor | None, progress: bool,
              desc: str) -> None:
     """Every unfinished task of ``studies`` in one batch on ``executor`` (default: serially
-    here), longest first but each after the task it starts from (:attr:`StudyTask.parent`,
-    when that one is in the batch; a finished one gives its result), each stored in its
-    model's folder as it finishes; ``run.json`` of each folder counts its reused and computed
-    tasks."""
+    here), longest first but the tasks others start from before all the rest
+    (:attr:`StudyTask.parent`, when that one is in the batch; a finished one gives its
+    result), each stored in its model's folder as it finishes; ``run.json`` of each folder
+    counts its reused and computed tasks."""
     owner = {t: s for s in studies for t in s.todo}  # a task is hashable, equal by value
     done = {t: s.results[t.key] for s in studies for t in s.tasks if t.key in s.results}
     starts = {t: p if p in owner else done[p]
@@ -169,16 +169,13 @@ def _compute(model: InsectModel, studies: Sequence[_ModelStudy],
 
 
 def _parents_first(tasks: list[StudyTask], starts: dict) -> list[StudyTask]:
-    """``tasks`` in their order, except that a task it starts from (a task of ``starts``)
-    goes just before it."""
-    out: list[StudyTask] = []
-    for t in tasks:
-        p = starts.get(t)
-        if isinstance(p, StudyTask) and p not in out:
-            out.append(p)
-        if t not in out:
-            out.append(t)
-    return out
+    """``tasks`` in their order, except that the tasks others start from (the tasks of
+    ``starts``) go first, all of them: their children wait for them, and a parent left late
+    (the hover ``uvlm`` task, sorted last of the UVLM's by speed) kept its child, the longest
+    chain, to the end on one worker while the other had nothing to do (make reproduce, 2
+    workers: 2-3 minutes of the tail; benchmarks/README.md)."""
+    parents = {p for p in starts.values() if isinstance(p, StudyTask)}
+    return [t for t in tasks if t in parents] + [t for t in tasks if t not in parents]
 
 
 def _finish_study(model: InsectModel, study: _ModelStudy) -> dict[str, Any]:

@@ -26,12 +26,13 @@ def test_body_models_trimmed_by_simulation_start_from_their_wings():
 
 
 def test_a_task_runs_after_the_task_it_starts_from():
-    """Longest first, except that a parent goes just before its child."""
+    """Longest first, except that the parents go before everything else (each child after
+    its parent, and no parent left to the end)."""
     c4, c2 = StudyTask("uvlm+body", 4.0, start="uvlm"), StudyTask("uvlm+body", 2.0,
                                                                   start="uvlm")
     p4, p2, q = c4.parent, c2.parent, StudyTask("qs", 1.0)
     order = _parents_first([c4, c2, p4, p2, q], {c4: p4, c2: p2})
-    assert order == [p4, c4, p2, c2, q]
+    assert order == [p4, p2, c4, c2, q]
     # a parent finished earlier (its result given) changes nothing in the order
     assert _parents_first([c4, q], {c4: {"trim": {}}}) == [c4, q]
 
