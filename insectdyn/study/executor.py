@@ -106,8 +106,11 @@ class DaskExecutor:
     def run(self, model: InsectModel, tasks: Sequence[StudyTask], stage: Stage,
             work: Work = run_task, starts: Starts | None = None,
             ) -> Iterator[tuple[StudyTask, dict[str, Any]]]:
-        """``tasks`` submitted in their order (a task after the task it starts from, whose
-        future it takes: Dask runs it when that one is done)."""
+        """``tasks`` submitted in their order as priority; a task that starts from another of
+        the batch is submitted when that one's result is back, with it. (Given as a Dask
+        dependency instead, it went to a worker the moment its parent finished, ahead of the
+        waiting tasks without dependencies whatever their priority — Dask queues only those —
+        so the hover ``uvlm`` task, the parent of the longest chain, ran last.)"""
         from distributed import as_completed
 
         if not tasks:
@@ -115,20 +118,33 @@ class DaskExecutor:
         self.client.subscribe_topic(STAGE_TOPIC,
                                     lambda event: stage(event[1]["key"], event[1]["stage"]))
         shared = self._scattered(model)
+        starts = starts or {}
+        priority = {task: len(tasks) - i for i, task in enumerate(tasks)}
+        waiting: dict[StudyTask, list[StudyTask]] = {}  # parent -> its children in the batch
         futures: dict = {}
-        of: dict[StudyTask, Any] = {}
-        for i, task in enumerate(tasks):
-            start = (starts or {}).get(task)
-            args = () if start is None else (of[start] if isinstance(start, StudyTask)
-                                             else start,)
+
+        def submit(task: StudyTask, *start: dict[str, Any]):
             # the given order as priority: without it the scheduler ran tasks submitted later
             # first (seen: the uvlm tasks at 0 and 1 m/s before the one at 2 m/s)
-            of[task] = self.client.submit(_run_on_worker, shared, task, work, *args,
-                                          pure=False, priority=len(tasks) - i)
-            futures[of[task]] = task
+            fut = self.client.submit(_run_on_worker, shared, task, work, *start, pure=False,
+                                     priority=priority[task])
+            futures[fut] = task
+            return fut
+
+        first = []
+        for task in tasks:
+            start = starts.get(task)
+            if isinstance(start, StudyTask):
+                waiting.setdefault(start, []).append(task)
+            else:
+                first.append(submit(task, *(() if start is None else (start,))))
+        done = as_completed(first)
         try:
-            for fut in as_completed(futures):
-                yield futures[fut], fut.result()
+            for fut in done:
+                task, result = futures[fut], fut.result()
+                for child in waiting.pop(task, []):
+                    done.add(submit(child, result))
+                yield task, result
         finally:
             self.client.unsubscribe_topic(STAGE_TOPIC)
             for fut in futures:
