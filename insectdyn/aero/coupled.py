@@ -96,10 +96,9 @@ averaged trim stalls at 2.8e-3).  The hard clip of the wing's root panels is a s
 weight (:class:`RingFade`) that is 0 while its sheet is within 0.1 D of the surface (D the
 median panel diameter: a margin for the inset of the collocation points) and 1 beyond
 0.1 D + wake_fade L_f, a C¹ ramp between, every part continuous in the ring's vertices; L_f is
-the fade length
-(:attr:`CoupledUVLMBody.fade_length`), the median panel diameter D of the default 32 x 20 body
-mesh at every mesh, so that the faded model does not change with the mesh (with the band in
-each mesh's own D it did; docs/validation/panel.md sec. 5, item 8).  A wake ring's
+the fade length (:attr:`CoupledUVLMBody.fade_length`), the median panel diameter D of the
+default 32 x 20 body mesh at every mesh, so that the faded model does not change with the mesh
+(with the band in each mesh's own D it did; docs/validation/panel.md sec. 5, item 8).  A wake ring's
 circulation in the wake potential seen by the body is multiplied by it; a bound ring's
 Neumann row i becomes ``w_i (row i) + (1 - w_i) a_ii Γ_i = 0`` (a_ii ring i's own
 normal-wash), so Γ_i goes to 0 continuously where the hard clip (kept: corners or collocation

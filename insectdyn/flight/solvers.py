@@ -126,7 +126,7 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
 
     def safe(z: np.ndarray) -> np.ndarray:
         count[0] += 1
-        if count[0] > max_evaluations:
+        if count[0] > max_evaluations:  # the budget, in evaluations (max_nfev counts steps)
             raise _StalledError
         try:
             r = np.asarray(residual(z), float)
@@ -179,20 +179,20 @@ def broyden_levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0
     when two steps in a row fail with it. A stalled solve (:class:`_StallWatch`) stops with its
     iterate, the best one (a step is taken only where it lowers ‖r‖). Returns a
     :class:`Root`."""
-    count = [0]
+    count, stalled = [0], [False]
     watch = _StallWatch(len(z0))
 
     def call(z: np.ndarray) -> np.ndarray | None:
+        """The residual at ``z``, or None where it fails or is not finite (a failed step)."""
         count[0] += 1
         try:
             r = np.asarray(residual(z), float)
         except (StepRejected, FloatingPointError):
             r = None
-        r = r if r is not None and np.all(np.isfinite(r)) else None
+        if r is not None and not np.all(np.isfinite(r)):
+            r = None
         stalled[0] = watch.stalled(z, r)
         return r
-
-    stalled = [False]
 
     scale = np.asarray(scale, float)
     steps = rel_step * scale

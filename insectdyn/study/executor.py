@@ -135,6 +135,9 @@ class DaskExecutor:
         for task in tasks:
             start = starts.get(task)
             if isinstance(start, StudyTask):
+                if start not in priority:  # it would wait for ever
+                    raise ValueError(f"starts: {task.key} starts from {start.key}, which is "
+                                     "not in the batch (give its result instead)")
                 waiting.setdefault(start, []).append(task)
             else:
                 first.append(submit(task, *(() if start is None else (start,))))

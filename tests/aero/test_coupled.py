@@ -516,6 +516,33 @@ def test_fade_band_and_push_out_are_the_same_distances_at_every_body_mesh(hawkmo
     assert seen[0] > 1.4 * L and seen[1] == L and seen[2] < 0.75 * L  # the meshes differ
 
 
+def test_a_coupled_step_runs_blas_on_one_thread(hawkmoth, kin, monkeypatch):
+    """Every commit of the coupled model runs under the one-BLAS-thread limit (OpenBLAS's
+    spinning threads took the cores from numba's kernels: 2.6x slower steps), which holds both
+    OpenBLAS copies (numpy's and scipy's) at one thread inside and restores them after."""
+    from threadpoolctl import threadpool_info  # noqa: PLC0415
+
+    from insectdyn.aero import coupled  # noqa: PLC0415
+
+    def blas_threads():
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    before = blas_threads()
+    with coupled._one_blas_thread():
+        assert blas_threads() and set(blas_threads()) == {1}
+    assert blas_threads() == before
+    seen = []
+    real = coupled._one_blas_thread
+
+    def recording():
+        seen.append(blas_threads())
+        return real()
+
+    monkeypatch.setattr(coupled, "_one_blas_thread", recording)
+    march(hawkmoth, kin, coarse().bind(hawkmoth), 2)
+    assert len(seen) == 2  # once a commit
+
+
 def test_ring_fade_makes_the_wake_potential_on_the_body_continuous(hawkmoth):
     """A wake ring that spans the abdomen with its vertices outside (item 4 of panel.md sec. 5)
     moved vertically through the body: its unit potential at the collocation points jumps by

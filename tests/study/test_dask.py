@@ -45,6 +45,8 @@ def test_dask_two_workers_equal_serial(qs_reference, tmp_path, hawkmoth):
         pair, starts = _starts_case()
         started = dict(executor.run(hawkmoth, pair, lambda key, stage: None, _echo_start,
                                     starts))
+        with pytest.raises(ValueError, match="qs_1.00, which is not in the batch"):
+            list(executor.run(hawkmoth, pair[1:], lambda key, stage: None, _echo_start, starts))
         # the sensitivity units (another work function) on the workers: the serial numbers
         tasks = reproduce.study_tasks("qs", [0.0, 1.0])
         results = summary["tasks"][:2]
