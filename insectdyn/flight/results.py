@@ -91,10 +91,10 @@ class TrimResult:
     n_steps: int = 80
     unknowns: list[float] | None = None
     jacobian: list[list[float]] | None = None
-    """Of a periodic trim by simulation: the solve's unknowns at the trim (f Hz, φ̄ rad, ᾱ rad
-    and the planar state at the start of the warm-up, which ``x0`` is not) and the residual's
-    Jacobian there (differenced and Broyden-updated), which start the trim of a neighbouring
-    problem (:func:`insectdyn.flight.trim_numeric.trim_numeric`)."""
+    """Of a trim by simulation: the solve's unknowns at the trim (f Hz, φ̄ rad, ᾱ rad, and for
+    a periodic trim the planar state at the start of the warm-up, which ``x0`` is not) and the
+    residual's Jacobian there (differenced and Broyden-updated), which start the trim of a
+    neighbouring problem by the same method (:func:`insectdyn.flight.trim_numeric.trim_numeric`)."""
 
     @property
     def body_angle_deg(self) -> float:

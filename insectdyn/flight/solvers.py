@@ -69,6 +69,9 @@ class Root(NamedTuple):
     r: np.ndarray
     evaluations: int
     jacobian: np.ndarray | None
+    local_minimum: bool = False
+    """True where the solve stopped at a nonzero local minimum of ‖r‖ (:func:`orthogonal`
+    with a freshly differenced Jacobian): no root near ``z``."""
 
 
 #: A solve by simulation is stalled, and stops with its best iterate, when its best ‖r‖₂ fell by
@@ -82,6 +85,34 @@ class Root(NamedTuple):
 #: 10 %.
 STALL_FACTOR = 1.02
 STALL_JACOBIANS = 5
+
+
+#: MINPACK's orthogonality test (``gtol``, Moré, Garbow & Hillstrom 1980, *User guide for
+#: MINPACK-1*, sec. 2): the residual is orthogonal to the Jacobian's columns when the largest
+#: |cos| of the angles between r and a column is at most this; then the gradient Jᵀr of ½‖r‖²
+#: vanishes with r ≠ 0, a local minimum of ‖r‖ with no root near, where further steps only
+#: creep.  Measured on the UVLM's periodic trims (every iteration): the solves that converge
+#: (0-3 m/s, --quick hover) stay above 1e-3 on the way, so that this test leaves them unchanged
+#: to the bit (Broyden-updated Jacobians; lowest at 3 m/s 8.2e-3, in its slow phase; --quick
+#: hover 1.7e-2); the 4 m/s solve, which has no root with the default inputs,
+#: reaches 3.5e-4 with its updated Jacobian and 1.1e-4 with fresh difference ones at ‖r‖₂
+#: 1.753e-3 (the floor their step noise leaves; the updated one goes to 1.7e-6), where the
+#: Jacobian's smallest singular value is 7e-10 of its largest and the residual lies along
+#: that singular vector (to 1 - 1e-9).  Hence 1e-3, above the floor and 8x below the
+#: converging solves.
+LOCAL_MINIMUM_COSINE = 1e-3
+
+
+def orthogonal(jacobian: np.ndarray, r: np.ndarray) -> bool:
+    """Whether ``r`` is orthogonal to every nonzero column of ``jacobian``
+    (:data:`LOCAL_MINIMUM_COSINE`; cosines do not depend on the variables' scaling)."""
+    norms = np.linalg.norm(jacobian, axis=0)
+    live = norms > 0.0
+    rn = float(np.linalg.norm(r))
+    if rn == 0.0 or not live.any():
+        return False
+    cos = np.abs(jacobian[:, live].T @ r) / (norms[live] * rn)
+    return float(np.max(cos)) <= LOCAL_MINIMUM_COSINE
 
 
 class _StallWatch:
@@ -120,7 +151,9 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
     breaks the UVLM's shedding rule counts as a large residual, so the trust region shrinks.
     ``max_evaluations`` bounds the residual evaluations, Jacobian columns included. A stalled
     solve (:class:`_StallWatch`) stops with its best iterate (least ‖r‖₂, what LM minimises)
-    and no Jacobian. Returns a :class:`Root` (its Jacobian MINPACK's last difference one)."""
+    and no Jacobian; one whose residual is orthogonal to its Jacobian's columns (MINPACK's
+    ``gtol`` = :data:`LOCAL_MINIMUM_COSINE`) at a local minimum (``local_minimum``). Returns a
+    :class:`Root` (its Jacobian MINPACK's last difference one)."""
     count = [0]
     watch = _StallWatch(len(z0))
 
@@ -138,14 +171,16 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
 
     try:
         sol = least_squares(safe, z0, x_scale=scale, diff_step=1e-6, method="lm",
-                            xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_evaluations)
+                            xtol=1e-15, ftol=1e-15, gtol=LOCAL_MINIMUM_COSINE,
+                            max_nfev=max_evaluations)
     except _StalledError:
         z, r, _ = watch.best
         if z is None:  # no step of the budget had a residual
             return Root(np.array(z0, float), np.full(len(z0), np.inf), max_evaluations, None)
         return Root(z, r, min(count[0], max_evaluations), None)
     r = residual(sol.x) if np.max(np.abs(sol.fun)) < 10.0 else sol.fun
-    return Root(sol.x, np.asarray(r), count[0] + 1, np.asarray(sol.jac))
+    return Root(sol.x, np.asarray(r), count[0] + 1, np.asarray(sol.jac),
+                local_minimum=sol.status == 1 and np.max(np.abs(r)) > tol)
 
 
 def _difference_jacobian(call, z, r, steps) -> np.ndarray | None:
@@ -177,8 +212,10 @@ def broyden_levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0
     difference one (e.g. the one a neighbouring problem's solve ended with: the wings-only
     trim's for the trim with the body), treated like a Broyden-updated one: differenced afresh
     when two steps in a row fail with it. A stalled solve (:class:`_StallWatch`) stops with its
-    iterate, the best one (a step is taken only where it lowers ‖r‖). Returns a
-    :class:`Root`."""
+    iterate, the best one (a step is taken only where it lowers ‖r‖). Where the residual is
+    orthogonal to the Jacobian's columns (:func:`orthogonal`, MINPACK's ``gtol`` test) the
+    Jacobian is differenced afresh, and if the fresh one agrees the solve stops at that local
+    minimum of ‖r‖ (``local_minimum``: no root near). Returns a :class:`Root`."""
     count, stalled = [0], [False]
     watch = _StallWatch(len(z0))
 
@@ -201,6 +238,7 @@ def broyden_levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0
     if r is None:
         return Root(z, np.full(len(z), np.inf), count[0], None)
     J, fresh, fails, nu, mu = None, False, 0, 2.0, None
+    checked = None  # the iterate whose fresh Jacobian last refuted an updated one's orthogonality
     if jacobian is not None:
         J = np.array(jacobian, float)
         if J.shape != (len(r), len(z)):
@@ -213,6 +251,12 @@ def broyden_levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0
             if J is None:
                 break
             fresh, fails, nu, mu = True, 0, 2.0, None
+        if orthogonal(J, r):  # a local minimum of ‖r‖ (LOCAL_MINIMUM_COSINE) ...
+            if fresh:
+                return Root(z, r, count[0], J, local_minimum=True)
+            if checked is None or not np.array_equal(z, checked):
+                J, checked = None, z.copy()  # ... if a fresh difference Jacobian agrees
+                continue
         Js = J * scale  # the Jacobian in the scaled variables
         if mu is None:  # Madsen et al.'s start: tau max(diag(JᵀJ)), tau = 1e-3
             mu = 1e-3 * float(np.max(np.sum(Js * Js, axis=0)))

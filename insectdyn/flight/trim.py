@@ -53,9 +53,10 @@ def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
     80 for the quasi-steady model, 40 for the UVLM). A model without a CasADi form is trimmed
     by :func:`insectdyn.flight.trim_numeric.trim_numeric` from the quasi-steady trim.
     ``progress`` is called with each stage (:data:`insectdyn.flight.results.Progress`).
-    ``initial``: for a model trimmed by simulation, a periodic trim of a neighbouring problem by
-    simulation to start from, with its Jacobian (the study gives the wings-only UVLM trim at the
-    same speed to the trim with the body, :func:`insectdyn.flight.trim_numeric.trim_numeric`).
+    ``initial``: for a model trimmed by simulation, a trim of a neighbouring problem by
+    simulation to start from, with its Jacobian, of the same ``method`` (the study gives the
+    wings-only UVLM trim at the same speed to the trim with the body,
+    :func:`insectdyn.flight.trim_numeric.trim_numeric`); another trim is a starting guess only.
     """
     speed = check_speed(speed)
     check_method(method)

@@ -16,11 +16,17 @@ is found, a lower residual in at most ``max_evaluations`` (0.033 and 0.16 in 60 
 ``max_evaluations``; the budget is a safeguard, the stall rule the working stop: at 3 m/s the
 periodic Broyden LM, given 60 evaluations, stopped at 0.079 and needed MINPACK's LM (263 more,
 fresh difference Jacobians) to converge; with no cut at 60 it converges by itself, through a slow
-phase, in 158 (211 in all with the averaged solve, against 383). Where the Broyden LM stalls
-the periodic solve is finished by MINPACK's LM
-(:func:`~insectdyn.flight.solvers.levenberg_marquardt`), which stops by the same rule where
-there is no root (at 4 m/s with the default inputs both stall at ‖r‖ 1.63e-3) with its best
-iterate and the Broyden Jacobian. The wake is carried from wingbeat to wingbeat:
+phase, in 158 (211 in all with the averaged solve, against 383). A solve also stops where
+its residual is orthogonal to its Jacobian's columns, confirmed with a fresh difference
+Jacobian (:data:`~insectdyn.flight.solvers.LOCAL_MINIMUM_COSINE`, MINPACK's ``gtol`` test): a
+local minimum of ‖r‖ with no root near. Where the Broyden LM stalls elsewhere the periodic
+solve is finished by MINPACK's LM (:func:`~insectdyn.flight.solvers.levenberg_marquardt`),
+which stops by the same rules with its best iterate and the Broyden Jacobian; at a local
+minimum it is not tried. At 4 m/s with the default inputs, where there is no root, the
+periodic solve stops at such a minimum (‖r‖ 1.63e-3) after 191 evaluations and no MINPACK
+finish (278 in all, against 336 when the stall rule ended it after 207 and MINPACK's 42);
+the 0–3 m/s trims and the --quick hover trim are unchanged to the bit. The wake is carried
+from wingbeat to wingbeat:
 
 - ``"averaged"``: the tethered wingbeat mean of the last of ``1 + warmup`` wingbeats;
 - ``"periodic"``: free flight for ``warmup`` wingbeats from the unknown state, then the residual
@@ -58,7 +64,7 @@ from insectdyn.flight.results import (
 )
 from insectdyn.flight.results import with_trim as _kin
 from insectdyn.flight.simulate import Trajectory, simulate
-from insectdyn.flight.solvers import broyden_levenberg_marquardt, levenberg_marquardt
+from insectdyn.flight.solvers import Root, broyden_levenberg_marquardt, levenberg_marquardt
 from insectdyn.kinematics.wing import WingKinematics
 from insectdyn.model.urdf import InsectModel
 
@@ -159,37 +165,44 @@ def _reported(residual: Callable[[np.ndarray], np.ndarray], label: str,
             raise StepRejected(f"trial wingbeat frequency {z[0]:.3g} Hz <= 0")
         r = residual(z)
         count[0] += 1
-        progress(f"trim {label} evaluation {count[0]}, residual {float(np.max(np.abs(r))):.1e}")
+        progress(f"trim {label} evaluation {count[0]}, residual {_size(r)}")
         return r
     return reported
+
+
+def _size(r: np.ndarray) -> str:
+    return f"{float(np.max(np.abs(r))):.1e}"
 
 
 _LAST_AVERAGED: list = []  # [(model, aero, key, Root)]: the latest solve
 
 
 def _averaged_solve(model, aero, aero_model, speed, kin0, p0, n_steps, warmup, tol,
-                    max_evaluations, progress) -> tuple[np.ndarray, np.ndarray, int]:
-    """The averaged trim's (z, r, evaluations), remembered for the same inputs: the residual is
-    a pure function of them (the wake is reset for every evaluation), so a second solve would
-    repeat the first exactly. ``aero`` as given (a registered name, or the model object)."""
-    key = (speed, n_steps, warmup, tol, max_evaluations, tuple(p0), kin0.to_dict())
+                    max_evaluations, progress, jacobian: np.ndarray | None = None) -> Root:
+    """The averaged trim's solve (from ``p0``, with a first ``jacobian`` if given), remembered
+    for the same inputs: the residual is a pure function of them (the wake is reset for every
+    evaluation), so a second solve would repeat the first exactly. ``aero`` as given (a
+    registered name, or the model object)."""
+    key = (speed, n_steps, warmup, tol, max_evaluations, tuple(p0), kin0.to_dict(),
+           None if jacobian is None else jacobian.tobytes())
     if _LAST_AVERAGED:
         m, a, k, solved = _LAST_AVERAGED[0]
         if m is model and (a == aero if isinstance(aero, str) else a is aero) and k == key:
             progress("trim averaged: the latest averaged solve, reused")
-            return solved.z.copy(), solved.r.copy(), solved.evaluations
+            return solved
     res = _reported(_averaged_residual(model, kin0, aero_model, speed, n_steps, warmup),
                     "averaged", progress)
     solved = broyden_levenberg_marquardt(res, p0, np.array([0.05 * p0[0], 0.1, 0.1]), tol,
-                                         max_evaluations)
+                                         max_evaluations, jacobian=jacobian)
     _LAST_AVERAGED[:] = [(model, aero, key, solved)]
-    return solved.z.copy(), solved.r.copy(), solved.evaluations
+    return solved
 
 
 def _warm_start(initial: TrimResult | None, method: str) -> bool:
-    """Whether ``initial`` starts the periodic solve directly: a periodic trim by simulation
-    (its unknowns and Jacobian kept), e.g. the wings-only trim for the trim with the body."""
-    return (method == "periodic" and initial is not None and initial.method == "periodic"
+    """Whether ``initial`` starts the solve of ``method`` directly: a trim of that method by
+    simulation with its unknowns and Jacobian kept, e.g. the wings-only trim for the trim with
+    the body (no averaged solve first for a periodic one, no difference Jacobian first)."""
+    return (initial is not None and initial.method == method
             and initial.unknowns is not None and initial.jacobian is not None)
 
 
@@ -201,10 +214,12 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
     quasi-steady periodic trim) gives the starting point and the kinematics shape.
 
     Both solves are Levenberg–Marquardt with Broyden updates (module docstring), the periodic
-    orbit from the averaged trim and finished by MINPACK's LM where it stalls. An ``initial``
-    that is a periodic trim by simulation (:func:`_warm_start`: the wings-only trim at the same
-    speed, for the trim with the body) starts the periodic solve at its unknowns with its
-    Jacobian, with no averaged solve and no difference Jacobian first.
+    orbit from the averaged trim and finished by MINPACK's LM where it stalls (not where the
+    Broyden LM stopped at a local minimum of the residual, ``Root.local_minimum``: no root
+    near). An ``initial`` that is a trim by simulation of the same ``method``
+    (:func:`_warm_start`: the wings-only trim at the same speed, for the trim with the body)
+    starts the solve at its unknowns with its Jacobian: a periodic one with no averaged solve
+    and no difference Jacobian first, an averaged one with no difference Jacobian.
     ``max_evaluations`` bounds the residual evaluations of each solve (a safeguard: the solves
     stop when they stall, :data:`~insectdyn.flight.solvers.STALL_FACTOR`). ``warmup`` (default 1
     for a stateful model, 0 for a stateless one): wingbeats flown before the residual's
@@ -229,13 +244,19 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
     U = reference_scales(model, kin0).U
     scale_p = np.array([0.05 * p0[0], 0.1, 0.1])
     jac = None
-    if _warm_start(initial, method):
+    warm = _warm_start(initial, method)
+    if warm and method == "periodic":
         z, it = np.array(initial.unknowns, float), 0
         jac = _per_unit(U)[:, None] * np.array(initial.jacobian, float)
         progress("trim periodic: from the given periodic trim and its Jacobian")
     else:
-        z, r, it = _averaged_solve(model, aero, aero_model, speed, kin0, p0, n_steps, warmup,
-                                   tol, max_evaluations, progress)
+        if warm:
+            progress("trim averaged: from the given averaged trim and its Jacobian")
+        solved = _averaged_solve(model, aero, aero_model, speed, kin0, p0, n_steps, warmup,
+                                 tol, max_evaluations, progress,
+                                 np.array(initial.jacobian, float) if warm else None)
+        z, r, it = solved.z.copy(), solved.r.copy(), solved.evaluations
+        kept = solved.jacobian  # the averaged trim's, kept to start a neighbouring problem
     p, x0 = z[:3], BodyState.longitudinal(speed, 0.0, 0.0, kin0.body_angle)
     if method == "periodic":
         res = _reported(_periodic_residual(model, kin0, aero_model, speed, U, n_steps, warmup),
@@ -243,17 +264,19 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
         # the given trim's unknowns, or the averaged trim with the initial trim's body state
         z0 = z if jac is not None else np.concatenate([p, list(initial.x0.planar_state())])
         scale = np.concatenate([scale_p, [0.1 * U, 0.1 * U, 0.1 * p0[0], 0.1]])
-        z, r, it_p, jac = broyden_levenberg_marquardt(res, z0, scale, tol, max_evaluations,
-                                                      jacobian=jac)
-        it += it_p
-        if not np.max(np.abs(r)) <= tol:
+        root = broyden_levenberg_marquardt(res, z0, scale, tol, max_evaluations, jacobian=jac)
+        z, r, jac, it = root.z, root.r, root.jacobian, it + root.evaluations
+        if root.local_minimum:
+            progress(f"trim periodic: a local minimum of the residual ({_size(r)}), no root near")
+        elif not np.max(np.abs(r)) <= tol:
             # fresh difference Jacobians where the Broyden-updated one stalled (module doc); at
             # --quick resolution in hover this finds the orbit the Broyden LM stalled short of
             progress("trim periodic: Broyden LM stalled, finishing with MINPACK LM")
-            z, r, it_p, jac_lm = levenberg_marquardt(res, z, scale, tol, max_evaluations)
-            it += it_p
+            lm = levenberg_marquardt(res, z, scale, tol, max_evaluations)
+            z, r, it = lm.z, lm.r, it + lm.evaluations
             # a stalled MINPACK solve has no Jacobian: the Broyden one, to warm-start from
-            jac = jac if jac_lm is None else jac_lm
+            jac = jac if lm.jacobian is None else lm.jacobian
+        kept = None if jac is None else jac / _per_unit(U)[:, None]  # in unscaled rows
         p = z[:3]
         last, _ = _last_wingbeat(model, _final_kin(kin0, p, f"trim at {speed:g} m/s", r),
                                  aero_model,
@@ -261,15 +284,12 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
         x0 = _planar(last, 0).body_state()  # re-based at the origin
     residual = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else float("inf")
     kin = _final_kin(kin0, p, f"trim at {speed:g} m/s ({method}, {aero_model.name})", r)
-    periodic = method == "periodic"
     return TrimResult(speed=speed, aero=aero_model.name, method=method,
                       frequency_hz=float(p[0]), phi_mean_deg=math.degrees(p[1]),
                       alpha_mean_deg=math.degrees(p[2]), x0=x0, residual=residual,
                       converged=residual <= tol, iterations=it, kinematics=kin,
-                      residual_vector=r.tolist(), n_steps=n_steps,
-                      unknowns=z.tolist() if periodic else None,
-                      jacobian=(jac / _per_unit(U)[:, None]).tolist()
-                      if periodic and jac is not None else None)
+                      residual_vector=r.tolist(), n_steps=n_steps, unknowns=z.tolist(),
+                      jacobian=None if kept is None else np.asarray(kept).tolist())
 
 
 def floquet_numeric(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel,

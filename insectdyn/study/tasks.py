@@ -9,6 +9,7 @@ store's manifest, :mod:`insectdyn.study.store`).
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import math
 from dataclasses import asdict, dataclass, replace
@@ -137,7 +138,10 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
     (``start``: the result of :attr:`StudyTask.parent`, else that trim is computed here; the
     same numbers either way, so that a task stays a function of its inputs), converged or the
     best iterate of its solve, with its Jacobian; where there is none (the parent's solve
-    failed outright) it starts as any other.
+    failed outright) it starts as any other. Its averaged fallback (below) starts at the
+    parent's averaged trim with its Jacobian (kept in a task's result as ``averaged_trim``
+    beside a converged periodic trim by simulation, or as its ``trim`` where the periodic one
+    did not converge).
 
     When the periodic-orbit trim does not converge or fails (it happens with the UVLM at some
     speeds), the task records that trim and its residual (or its error), then falls back to the
@@ -156,7 +160,9 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
         out["preset"] = task.preset
     stage = "periodic trim"
     try:
-        initial = _start_trim(model, task, start, kin, progress)
+        if task.parent is not None and start is None:
+            start = _parent_trims(model, task.parent, kin, progress)
+        initial = _start_trim(start, "periodic")
         try:
             # a start carries its kinematics (the same preset's, trimmed)
             tr = trim(model, speed, aero=aero, n_steps=n_steps,
@@ -172,10 +178,15 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
                 out["periodic_trim_failed"] = tr.to_dict()
                 out["error"] = f"periodic trim did not converge (residual {tr.residual:.3g})"
                 tr = None
+            elif initial is None and not model_class(task.aero).has_casadi_form:
+                out["averaged_trim"] = _averaged_start(model, speed, aero, n_steps, kin,
+                                                       progress)
         if tr is None:
             stage = "averaged trim"
+            initial = _start_trim(start, "averaged")
             tr = trim(model, speed, aero=aero, method="averaged", n_steps=n_steps,
-                      kinematics=kin, progress=progress)
+                      kinematics=kin if initial is None else None, progress=progress,
+                      initial=initial)
             out["trim"] = tr.to_dict()
             if not tr.converged:
                 out["error"] += f"; averaged trim neither (residual {tr.residual:.3g})"
@@ -196,26 +207,61 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
     return out
 
 
-def _start_trim(model: InsectModel, task: StudyTask, start: dict[str, Any] | None,
-                kin: WingKinematics | None, progress: Progress) -> TrimResult | None:
-    """The periodic trim of ``task.parent`` (from its result ``start``, or computed with the
-    task's kinematics preset ``kin``, which the parent shares) with its unknowns and Jacobian,
-    converged or the solve's best iterate, or None."""
-    parent = task.parent
-    if parent is None:
+def _parent_trims(model: InsectModel, parent: StudyTask, kin: WingKinematics | None,
+                  progress: Progress) -> dict[str, Any]:
+    """The trims of ``parent`` as its own result (:func:`run_task`) holds them, for a task run
+    without that result: its periodic trim (``trim``, and ``periodic_trim_failed`` too where it
+    did not converge) and its averaged trim (``averaged_trim`` beside a converged periodic
+    trim, else ``trim``), which its periodic solve has just solved (remembered: no
+    simulation). ``kin``: the task's kinematics preset, which the parent shares."""
+    progress(f"trim: the {parent.aero} trim this one starts from")
+    aero = parent.aero_model(model)  # one object for both calls: the averaged solve is reused
+    out: dict[str, Any] = {}
+    try:
+        tr = trim(model, parent.speed, aero=aero, n_steps=parent.n_steps, kinematics=kin,
+                  progress=progress)
+        out["trim"] = tr.to_dict()
+        if tr.converged:
+            out["averaged_trim"] = _averaged_start(model, parent.speed, aero, parent.n_steps,
+                                                   kin, progress)
+            return out
+        out["periodic_trim_failed"] = out.pop("trim")
+    except _FAILED:
+        pass
+    with contextlib.suppress(_FAILED):
+        out["trim"] = trim(model, parent.speed, aero=aero, method="averaged",
+                           n_steps=parent.n_steps, kinematics=kin, progress=progress).to_dict()
+    return out
+
+
+def _averaged_start(model: InsectModel, speed: float, aero: str | AeroModel,
+                    n_steps: int | None, kin: WingKinematics | None,
+                    progress: Progress) -> dict[str, Any] | None:
+    """The averaged trim that the periodic trim just converged from (remembered by
+    :mod:`insectdyn.flight.trim_numeric`: no simulation), kept in the task's result as
+    ``averaged_trim`` to start a child's averaged fallback (:func:`_start_trim`); None where it
+    fails."""
+    try:
+        return trim(model, speed, aero=aero, method="averaged", n_steps=n_steps,
+                    kinematics=kin, progress=progress).to_dict()
+    except _FAILED:
         return None
+
+
+def _start_trim(start: dict[str, Any] | None, method: str) -> TrimResult | None:
+    """The trim of ``method`` in the parent's result ``start`` that starts this task's solve
+    of that method, with its unknowns and Jacobian, or None: for the periodic solve the
+    parent's periodic trim, converged or the best iterate of a solve that did not converge
+    (none where its solve failed outright); for the averaged fallback the parent's averaged
+    trim (``averaged_trim`` beside a converged periodic trim, else ``trim``)."""
     if start is None:
-        progress(f"trim: the {parent.aero} trim this one starts from")
-        try:
-            tr = trim(model, parent.speed, aero=parent.aero_model(model), n_steps=parent.n_steps,
-                      kinematics=kin, progress=progress)
-        except _FAILED:
-            return None
-        start = {"trim": tr.to_dict()}
-    # the converged periodic trim, else the best iterate of a periodic solve that did not
-    # converge (no Jacobian kept where its solve failed outright)
-    found = start.get("periodic_trim_failed") or start.get("trim") or {}
-    if not (found.get("method") == "periodic" and found.get("jacobian") is not None):
+        return None
+    found = start.get("trim") or {}
+    if method == "periodic":
+        found = start.get("periodic_trim_failed") or found
+    else:
+        found = start.get("averaged_trim") or found
+    if not (found.get("method") == method and found.get("jacobian") is not None):
         return None
     return TrimResult.from_dict(found)
 

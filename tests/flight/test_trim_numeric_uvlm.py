@@ -48,7 +48,7 @@ def test_levenberg_marquardt_solves_ill_conditioned_system_and_counts_all_evalua
 
     res = _Counted(f)
     z0 = root + np.array([0.5, 0.01, -0.01])
-    z, r, n, _ = levenberg_marquardt(res, z0, np.array([1.0, 0.1, 0.1]), 1e-12, 50)
+    z, r, n, *_ = levenberg_marquardt(res, z0, np.array([1.0, 0.1, 0.1]), 1e-12, 50)
     assert np.max(np.abs(r)) <= 1e-12
     assert np.allclose(z, root, atol=1e-8)
     assert n == res.n
@@ -81,6 +81,38 @@ def test_a_stalled_solve_stops_with_its_best_iterate(solver):
     assert np.array_equal(root.r, f(root.z))
 
 
+@pytest.mark.parametrize("solver", [levenberg_marquardt, broyden_levenberg_marquardt])
+def test_a_solve_at_a_local_minimum_of_the_residual_says_so_and_stops(solver, monkeypatch):
+    """r = (z₀² − z₁ + 1, z₁ − z₀²) has no root (r₀ + r₁ = 1): ‖r‖₂ has its least value
+    1/√2 on the valley z₁ = z₀² + ½, where r is orthogonal to both (nonzero) Jacobian
+    columns, the signature of the UVLM's 4 m/s trim (solvers.LOCAL_MINIMUM_COSINE). Both
+    solvers stop there with ``local_minimum`` and ‖r‖₂ = 1/√2 to what the cosine test allows,
+    the Broyden LM after confirming with a fresh difference Jacobian, in no more evaluations
+    than without the test
+    (the stall rule; measured: Broyden LM 10 against 21, MINPACK 31 against 35); a solvable
+    ill-conditioned system is no local minimum."""
+    from insectdyn.flight import solvers
+
+    def f(z):
+        return np.array([z[0] ** 2 - z[1] + 1.0, z[1] - z[0] ** 2]) + 1e-12 * np.sin(1e8 * z)
+
+    res = _Counted(f)
+    root = solver(res, np.array([0.3, 2.0]), np.ones(2), 1e-7, 1000)
+    assert root.local_minimum and root.evaluations == res.n
+    # r = (1/2 + d, 1/2 - d) with |cos| = 2|d| <= LOCAL_MINIMUM_COSINE: ‖r‖₂ - 1/√2 ≈ √2 d²
+    allowed = 2 ** 0.5 * (solvers.LOCAL_MINIMUM_COSINE / 2) ** 2
+    assert 0 <= np.linalg.norm(root.r) - 2 ** -0.5 <= allowed
+    assert solvers.orthogonal(np.array([[2 * root.z[0], -1.0], [-2 * root.z[0], 1.0]]), root.r)
+    monkeypatch.setattr(solvers, "LOCAL_MINIMUM_COSINE", 1e-15)  # (MINPACK needs > eps)
+    without = solver(_Counted(f), np.array([0.3, 2.0]), np.ones(2), 1e-7, 1000)
+    assert not without.local_minimum and root.evaluations <= without.evaluations
+    monkeypatch.undo()
+    g, z_root = _ill_conditioned()
+    solved = solver(g, z_root + np.array([0.5, 0.01, -0.01]), np.array([1.0, 0.1, 0.1]), 1e-12,
+                    50)
+    assert np.max(np.abs(solved.r)) <= 1e-12 and not solved.local_minimum
+
+
 def test_levenberg_marquardt_keeps_to_its_evaluation_budget():
     """``max_evaluations`` counts every residual evaluation, Jacobian columns included (scipy's
     ``max_nfev`` for ``method="lm"`` does not): a solve that needs more stops at the budget
@@ -110,7 +142,7 @@ def test_broyden_levenberg_marquardt_solves_ill_conditioned_system_in_fewer_eval
     f, root = _ill_conditioned()
     z0 = root + np.array([0.5, 0.01, -0.01])
     res = _Counted(f)
-    z, r, n, _ = broyden_levenberg_marquardt(res, z0, np.array([1.0, 0.1, 0.1]), 1e-12, 50)
+    z, r, n, *_ = broyden_levenberg_marquardt(res, z0, np.array([1.0, 0.1, 0.1]), 1e-12, 50)
     assert np.max(np.abs(r)) <= 1e-12
     assert np.allclose(z, root, atol=1e-8)
     assert n == res.n
@@ -133,11 +165,11 @@ def test_broyden_levenberg_marquardt_starts_from_a_neighbouring_problems_jacobia
         return f(z - shift)
 
     warm, cold = _Counted(g), _Counted(g)
-    z, r, n, _ = broyden_levenberg_marquardt(warm, first.z, np.array([1.0, 0.1, 0.1]), 1e-12,
+    z, r, n, *_ = broyden_levenberg_marquardt(warm, first.z, np.array([1.0, 0.1, 0.1]), 1e-12,
                                              50, jacobian=first.jacobian)
     assert np.max(np.abs(r)) <= 1e-12 and np.allclose(z, root + shift, atol=1e-8)
-    *_, n_cold, _ = broyden_levenberg_marquardt(cold, first.z, np.array([1.0, 0.1, 0.1]), 1e-12,
-                                                50)
+    n_cold = broyden_levenberg_marquardt(cold, first.z, np.array([1.0, 0.1, 0.1]), 1e-12,
+                                         50).evaluations
     assert n == warm.n and n < n_cold
     with pytest.raises(ValueError, match="jacobian"):
         broyden_levenberg_marquardt(g, first.z, np.ones(3), 1e-12, 50, jacobian=np.eye(2))
@@ -153,7 +185,7 @@ def test_broyden_levenberg_marquardt_treats_rejected_steps_as_failed_steps():
         return np.array([z[0] ** 3 - 1.0, z[1] + z[0]])
 
     res = _Counted(f)
-    z, r, n, _ = broyden_levenberg_marquardt(res, np.array([0.2, 0.0]), np.ones(2), 1e-12, 100)
+    z, r, n, *_ = broyden_levenberg_marquardt(res, np.array([0.2, 0.0]), np.ones(2), 1e-12, 100)
     assert np.max(np.abs(r)) <= 1e-12 and np.allclose(z, [1.0, -1.0], atol=1e-10)
     assert n == res.n
 

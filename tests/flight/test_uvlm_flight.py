@@ -133,6 +133,39 @@ def test_the_fallback_through_trim_reuses_the_averaged_solve(hawkmoth):
                       "trim averaged: the latest averaged solve, reused"]
 
 
+def test_an_averaged_trim_starts_from_a_neighbouring_averaged_trim_and_its_jacobian(hawkmoth):
+    """The study's averaged fallback with the body starts from the wings' averaged trim: here
+    the quasi-steady models without and with the body, both through the simulated-wingbeat
+    path (registered without a CasADi form). The wings' averaged trim keeps its unknowns and
+    its Broyden Jacobian; the trim with the body from them reaches the root of the cold solve
+    with no difference Jacobian, in fewer evaluations (measured 6 against 9)."""
+    from insectdyn.aero.body_loads import QuasiSteadyBody
+
+    class NumericQS(QuasiSteady):
+        name = "qs-numeric-test"
+        has_casadi_form = False
+
+    class NumericQSBody(QuasiSteadyBody):
+        name = "qs+body-numeric-test"
+        has_casadi_form = False
+
+    with registered({NumericQS.name: NumericQS, NumericQSBody.name: NumericQSBody}):
+        wings = trim(hawkmoth, 3.0, aero=NumericQS.name, method="averaged", n_steps=40)
+        assert wings.converged and len(wings.unknowns) == 3
+        assert np.array(wings.jacobian).shape == (3, 3)
+        stages = []
+        warm = trim(hawkmoth, 3.0, aero=NumericQSBody.name, method="averaged", n_steps=40,
+                    initial=wings, progress=stages.append)
+        cold = trim(hawkmoth, 3.0, aero=NumericQSBody.name, method="averaged", n_steps=40)
+    assert stages[0] == "trim averaged: from the given averaged trim and its Jacobian"
+    assert warm.converged and cold.converged
+    # both solved to residual 1e-7: measured 2.4e-6 Hz, 3.4e-6° and 4.5e-6° apart
+    assert warm.frequency_hz == pytest.approx(cold.frequency_hz, abs=1e-5)
+    assert warm.phi_mean_deg == pytest.approx(cold.phi_mean_deg, abs=1e-5)
+    assert warm.alpha_mean_deg == pytest.approx(cold.alpha_mean_deg, abs=1e-5)
+    assert warm.iterations < cold.iterations
+
+
 def test_numeric_floquet_reproduces_casadi_floquet(hawkmoth, qs_trim):
     """Central differences of the simulated wingbeat (Pinocchio, RKMK4) against CasADi AD
     through the RK4 map: the monodromy matrices agree to the integrators' O(dt⁴)."""

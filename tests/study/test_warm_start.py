@@ -38,24 +38,28 @@ def test_a_task_runs_after_the_task_it_starts_from():
 
 
 def test_the_childs_start_is_the_parents_periodic_trim_converged_or_best(hawkmoth):
-    """A converged periodic trim with its unknowns and Jacobian starts the child; a periodic
-    solve that did not converge gives its best iterate; an averaged trim or one without a
-    Jacobian (CasADi trims keep none) gives no start; a task without a start model none."""
+    """A converged periodic trim with its unknowns and Jacobian starts the child's periodic
+    solve; a periodic solve that did not converge gives its best iterate; an averaged trim or
+    one without a Jacobian (CasADi trims keep none) gives no periodic start; the parent's
+    averaged trim with its Jacobian (there where its periodic one did not converge) starts the
+    child's averaged fallback, a periodic one does not; no parent result, no start."""
     tr = trim(hawkmoth, 1.0, aero="qs", n_steps=40).to_dict()
     assert tr["jacobian"] is None
     kept = {**tr, "unknowns": [1.0] * 7, "jacobian": np.eye(7).tolist()}
-    child = StudyTask("uvlm+body", 1.0, start="uvlm")
-    got = _start_trim(hawkmoth, child, {"trim": kept}, None, lambda s: None)
+    got = _start_trim({"trim": kept}, "periodic")
     assert got.unknowns == [1.0] * 7 and got.jacobian == np.eye(7).tolist()
     best = {**kept, "converged": False, "unknowns": [2.0] * 7}
     averaged = {**tr, "method": "averaged"}
-    got = _start_trim(hawkmoth, child, {"periodic_trim_failed": best, "trim": averaged}, None,
-                      lambda s: None)
+    got = _start_trim({"periodic_trim_failed": best, "trim": averaged}, "periodic")
     assert got.unknowns == [2.0] * 7 and not got.converged
-    assert _start_trim(hawkmoth, child, {"trim": tr}, None, lambda s: None) is None
-    assert _start_trim(hawkmoth, child, {"trim": averaged}, None, lambda s: None) is None
-    assert _start_trim(hawkmoth, StudyTask("uvlm", 1.0), {"trim": kept}, None,
-                       lambda s: None) is None
+    assert _start_trim({"trim": tr}, "periodic") is None
+    assert _start_trim({"trim": averaged}, "periodic") is None
+    averaged_kept = {**averaged, "unknowns": [3.0] * 3, "jacobian": np.eye(3).tolist()}
+    got = _start_trim({"periodic_trim_failed": best, "trim": averaged_kept}, "averaged")
+    assert got.method == "averaged" and got.jacobian == np.eye(3).tolist()
+    assert _start_trim({"periodic_trim_failed": best, "trim": averaged}, "averaged") is None
+    assert _start_trim({"trim": kept}, "averaged") is None
+    assert _start_trim(None, "periodic") is None and _start_trim(None, "averaged") is None
 
 
 def test_trim_refuses_a_start_for_models_trimmed_by_casadi(hawkmoth):
