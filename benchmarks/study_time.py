@@ -32,7 +32,7 @@ from pathlib import Path
 from insectdyn.aero.base import available_models
 from insectdyn.aero.uvlm.solver import UVLMSolver
 from insectdyn.model.urdf import load_model
-from insectdyn.study.reproduce import SPEEDS, run_study
+from insectdyn.study.reproduce import SPEEDS, run_study, study_tasks
 from insectdyn.study.tasks import StudyTask, run_task
 
 RESULTS = Path(__file__).parent / "results" / "study_time.json"
@@ -43,21 +43,21 @@ STAGES = (("trim: quasi-steady", "qs start"), ("trim averaged", "averaged trim")
 
 
 def parse_subset(text: str | None) -> list[StudyTask]:
-    """Tasks of ``--subset`` (module docstring); the default study without it."""
+    """Tasks of ``--subset`` (module docstring), as the study makes them (a ``uvlm+body`` task
+    starts from the ``uvlm`` trim, :func:`insectdyn.study.reproduce.study_tasks`); the default
+    study without it."""
     known = [m for m in STUDY_MODELS if m in available_models()]
     if not text:
-        return [StudyTask(m, float(s)) for m in known for s in SPEEDS]
+        return [study_tasks(m, [s])[0] for m in known for s in SPEEDS]
     tasks, aero = [], None
     for item in text.split(","):
         item = item.strip()
         if re.fullmatch(r"[0-9.]+", item) and aero is not None:
-            tasks.append(StudyTask(aero, float(item)))
+            tasks.append(study_tasks(aero, [float(item)])[0])
             continue
         aero, _, speed = item.partition(":")
-        if speed:
-            tasks.append(StudyTask(aero, float(speed)))
-        else:
-            tasks.extend(StudyTask(aero, float(s)) for s in SPEEDS)
+        speeds = [float(speed)] if speed else list(SPEEDS)
+        tasks.extend(study_tasks(aero, [s])[0] for s in speeds)
     return tasks
 
 
@@ -98,12 +98,16 @@ class Counter:
 
 
 def profile_tasks(model, tasks: list[StudyTask]) -> list[dict]:
-    rows = []
+    """Each task timed; a task that starts from another (``uvlm+body`` from ``uvlm``) gets that
+    one's result when it ran before it here, as in the study, else computes its trim itself
+    (timed with it)."""
+    rows, done = [], {}
     for task in tasks:
         counter = Counter()
         load = os.getloadavg()[0]
         t0 = time.perf_counter()
-        out = run_task(model, task, progress=counter)
+        out = run_task(model, task, progress=counter, start=done.get(task.parent))
+        done[task] = out
         wall = time.perf_counter() - t0
         stages = counter.finish()
         n_steps = (out.get("trim") or {}).get("n_steps") or 40

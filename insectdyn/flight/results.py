@@ -95,6 +95,16 @@ class TrimResult:
     a periodic trim the planar state at the start of the warm-up, which ``x0`` is not) and the
     residual's Jacobian there (differenced and Broyden-updated), which start the trim of a
     neighbouring problem by the same method (:func:`insectdyn.flight.trim_numeric.trim_numeric`)."""
+    local_minimum: bool = False
+    """Of a trim by simulation that did not converge: its solve ended at a nonzero local minimum
+    of the residual (:data:`insectdyn.flight.solvers.LOCAL_MINIMUM_COSINE`), so there is no
+    root near, rather than running out of evaluations or stalling elsewhere."""
+
+    @property
+    def failure(self) -> str:
+        """Why the trim did not converge, in words: its residual, and a local minimum."""
+        where = ", at a local minimum of the residual: no root near" if self.local_minimum else ""
+        return f"residual {self.residual:.3g}{where}"
 
     @property
     def body_angle_deg(self) -> float:
@@ -115,7 +125,7 @@ class TrimResult:
             "converged": self.converged, "iterations": self.iterations,
             "kinematics": self.kinematics.to_dict(), "residual_vector": self.residual_vector,
             "n_steps": self.n_steps, "unknowns": self.unknowns,
-            "jacobian": self.jacobian,
+            "jacobian": self.jacobian, "local_minimum": self.local_minimum,
         }
 
     @classmethod
@@ -127,7 +137,8 @@ class TrimResult:
                        kinematics=WingKinematics.from_dict(d["kinematics"]),
                        residual_vector=list(d.get("residual_vector", [])),
                        n_steps=int(d.get("n_steps", 80)), unknowns=d.get("unknowns"),
-                       jacobian=d.get("jacobian"))
+                       jacobian=d.get("jacobian"),
+                       local_minimum=bool(d.get("local_minimum", False)))
         except KeyError as exc:
             raise ParameterError(f"trim result: missing field {exc.args[0]!r}") from None
 

@@ -180,7 +180,7 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
         return Root(z, r, min(count[0], max_evaluations), None)
     r = residual(sol.x) if np.max(np.abs(sol.fun)) < 10.0 else sol.fun
     return Root(sol.x, np.asarray(r), count[0] + 1, np.asarray(sol.jac),
-                local_minimum=sol.status == 1 and np.max(np.abs(r)) > tol)
+                local_minimum=bool(sol.status == 1 and np.max(np.abs(r)) > tol))
 
 
 def _difference_jacobian(call, z, r, steps) -> np.ndarray | None:

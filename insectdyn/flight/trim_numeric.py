@@ -257,6 +257,7 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
                                  np.array(initial.jacobian, float) if warm else None)
         z, r, it = solved.z.copy(), solved.r.copy(), solved.evaluations
         kept = solved.jacobian  # the averaged trim's, kept to start a neighbouring problem
+        at_minimum = solved.local_minimum
     p, x0 = z[:3], BodyState.longitudinal(speed, 0.0, 0.0, kin0.body_angle)
     if method == "periodic":
         res = _reported(_periodic_residual(model, kin0, aero_model, speed, U, n_steps, warmup),
@@ -266,6 +267,7 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
         scale = np.concatenate([scale_p, [0.1 * U, 0.1 * U, 0.1 * p0[0], 0.1]])
         root = broyden_levenberg_marquardt(res, z0, scale, tol, max_evaluations, jacobian=jac)
         z, r, jac, it = root.z, root.r, root.jacobian, it + root.evaluations
+        at_minimum = root.local_minimum
         if root.local_minimum:
             progress(f"trim periodic: a local minimum of the residual ({_size(r)}), no root near")
         elif not np.max(np.abs(r)) <= tol:
@@ -273,7 +275,7 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
             # --quick resolution in hover this finds the orbit the Broyden LM stalled short of
             progress("trim periodic: Broyden LM stalled, finishing with MINPACK LM")
             lm = levenberg_marquardt(res, z, scale, tol, max_evaluations)
-            z, r, it = lm.z, lm.r, it + lm.evaluations
+            z, r, it, at_minimum = lm.z, lm.r, it + lm.evaluations, lm.local_minimum
             # a stalled MINPACK solve has no Jacobian: the Broyden one, to warm-start from
             jac = jac if lm.jacobian is None else lm.jacobian
         kept = None if jac is None else jac / _per_unit(U)[:, None]  # in unscaled rows
@@ -289,7 +291,8 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
                       alpha_mean_deg=math.degrees(p[2]), x0=x0, residual=residual,
                       converged=residual <= tol, iterations=it, kinematics=kin,
                       residual_vector=r.tolist(), n_steps=n_steps, unknowns=z.tolist(),
-                      jacobian=None if kept is None else np.asarray(kept).tolist())
+                      jacobian=None if kept is None else np.asarray(kept).tolist(),
+                      local_minimum=bool(at_minimum and residual > tol))
 
 
 def floquet_numeric(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel,

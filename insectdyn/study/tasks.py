@@ -176,7 +176,7 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
             out["trim"] = tr.to_dict()
             if not tr.converged:
                 out["periodic_trim_failed"] = tr.to_dict()
-                out["error"] = f"periodic trim did not converge (residual {tr.residual:.3g})"
+                out["error"] = f"periodic trim did not converge ({tr.failure})"
                 tr = None
             elif initial is None and not model_class(task.aero).has_casadi_form:
                 out["averaged_trim"] = _averaged_start(model, speed, aero, n_steps, kin,
@@ -189,7 +189,7 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
                       initial=initial)
             out["trim"] = tr.to_dict()
             if not tr.converged:
-                out["error"] += f"; averaged trim neither (residual {tr.residual:.3g})"
+                out["error"] += f"; averaged trim neither ({tr.failure})"
                 return out
         stage = "stability"
         st = stability(model, tr, aero=aero, progress=progress)

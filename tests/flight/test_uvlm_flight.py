@@ -166,6 +166,36 @@ def test_an_averaged_trim_starts_from_a_neighbouring_averaged_trim_and_its_jacob
     assert warm.iterations < cold.iterations
 
 
+def test_a_trim_at_a_local_minimum_says_so_and_is_not_finished_by_minpack(hawkmoth, qs_trim,
+                                                                         monkeypatch):
+    """Where the periodic Broyden LM stops at a local minimum of the residual
+    (``Root.local_minimum``, tests/flight/test_trim_numeric_uvlm.py) the trim is not handed to
+    MINPACK's LM, and the trim result says so (``local_minimum``, kept through to_dict /
+    from_dict, and in its ``failure`` text, which the study's tables show). Here the periodic
+    solve is cut after 3 evaluations and flagged, the quasi-steady model through the
+    simulated-wingbeat path."""
+    from insectdyn.flight import trim_numeric as tn
+    from insectdyn.flight.results import TrimResult
+
+    real = tn.broyden_levenberg_marquardt
+
+    def flagged(res, z0, scale, tol, max_evaluations, **kw):
+        if len(z0) != 7:
+            return real(res, z0, scale, tol, max_evaluations, **kw)
+        return real(res, z0, scale, tol, 3, **kw)._replace(local_minimum=True)
+
+    def no_minpack(*args, **kwargs):
+        raise AssertionError("MINPACK's LM called after a local minimum")
+
+    monkeypatch.setattr(tn, "broyden_levenberg_marquardt", flagged)
+    monkeypatch.setattr(tn, "levenberg_marquardt", no_minpack)
+    tr = trim_numeric(hawkmoth, 2.0, "qs", initial=qs_trim, warmup=0, n_steps=40)
+    assert not tr.converged and tr.local_minimum
+    assert "local minimum of the residual: no root near" in tr.failure
+    assert TrimResult.from_dict(tr.to_dict()).local_minimum
+    assert not qs_trim.local_minimum and "local minimum" not in qs_trim.failure
+
+
 def test_numeric_floquet_reproduces_casadi_floquet(hawkmoth, qs_trim):
     """Central differences of the simulated wingbeat (Pinocchio, RKMK4) against CasADi AD
     through the RK4 map: the monodromy matrices agree to the integrators' O(dt⁴)."""
