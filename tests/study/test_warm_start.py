@@ -91,3 +91,20 @@ def test_a_child_gives_the_same_numbers_from_its_parents_result_or_its_own_paren
     assert cold.frequency_hz == pytest.approx(given["trim"]["frequency_hz"], abs=1e-5)
     assert cold.phi_mean_deg == pytest.approx(given["trim"]["phi_mean_deg"], abs=1e-5)
     assert cold.alpha_mean_deg == pytest.approx(given["trim"]["alpha_mean_deg"], abs=1e-5)
+
+
+@pytest.mark.slow
+def test_a_childs_averaged_fallback_is_the_same_from_its_parents_result_or_its_own(hawkmoth):
+    """At the quick resolution, 4 m/s, where the uvlm+body periodic trim ends at a local
+    minimum of its residual (no root) and the task falls back to the averaged trim, started
+    from the uvlm task's averaged trim (``averaged_trim`` beside its converged periodic one):
+    the same result, bit for bit, from the uvlm task's result or computing that trim itself."""
+    from insectdyn.study.tasks import run_task
+
+    parent, child = (study_tasks(a, [4.0], quick=True)[0] for a in ("uvlm", "uvlm+body"))
+    first = run_task(hawkmoth, parent)
+    assert first["trim"]["converged"] and first["averaged_trim"]["jacobian"] is not None
+    given = run_task(hawkmoth, child, start=first)
+    assert given["periodic_trim_failed"]["local_minimum"]
+    assert given["trim"]["method"] == "averaged"
+    assert given == run_task(hawkmoth, child)
