@@ -1214,7 +1214,9 @@ class CoupledUVLMBody(UVLMAero):
         mesh = self._mesh if self._mesh is not None else body_mesh(model, self.n_axial,
                                                                    self.n_circ)
         self.panel_body = PanelBody(mesh)  # influence matrices + LU once per bound model
-        self.fade_length = float(np.median(body_mesh(model, *FADE_MESH).diameters))
+        at_default = self._mesh is None and (self.n_axial, self.n_circ) == FADE_MESH
+        default = mesh if at_default else body_mesh(model, *FADE_MESH)  # not built twice
+        self.fade_length = float(np.median(default.diameters))
         self.ring_fade = (None if self.wake_fade is None else
                           RingFade(mesh, self.wake_fade, length=self.fade_length))
         super().bind(model)

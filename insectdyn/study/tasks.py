@@ -217,30 +217,27 @@ def _parent_trims(model: InsectModel, parent: StudyTask, kin: WingKinematics | N
     progress(f"trim: the {parent.aero} trim this one starts from")
     aero = parent.aero_model(model)  # one object for both calls: the averaged solve is reused
     out: dict[str, Any] = {}
-    try:
-        tr = trim(model, parent.speed, aero=aero, n_steps=parent.n_steps, kinematics=kin,
-                  progress=progress)
-        out["trim"] = tr.to_dict()
-        if tr.converged:
-            out["averaged_trim"] = _averaged_start(model, parent.speed, aero, parent.n_steps,
-                                                   kin, progress)
-            return out
-        out["periodic_trim_failed"] = out.pop("trim")
-    except _FAILED:
-        pass
     with contextlib.suppress(_FAILED):
-        out["trim"] = trim(model, parent.speed, aero=aero, method="averaged",
-                           n_steps=parent.n_steps, kinematics=kin, progress=progress).to_dict()
+        out["trim"] = trim(model, parent.speed, aero=aero, n_steps=parent.n_steps,
+                           kinematics=kin, progress=progress).to_dict()
+    averaged = _averaged_start(model, parent.speed, aero, parent.n_steps, kin, progress)
+    if out.get("trim", {}).get("converged"):
+        out["averaged_trim"] = averaged
+        return out
+    if "trim" in out:
+        out["periodic_trim_failed"] = out.pop("trim")
+    if averaged is not None:
+        out["trim"] = averaged
     return out
 
 
 def _averaged_start(model: InsectModel, speed: float, aero: str | AeroModel,
                     n_steps: int | None, kin: WingKinematics | None,
                     progress: Progress) -> dict[str, Any] | None:
-    """The averaged trim that the periodic trim just converged from (remembered by
-    :mod:`insectdyn.flight.trim_numeric`: no simulation), kept in the task's result as
-    ``averaged_trim`` to start a child's averaged fallback (:func:`_start_trim`); None where it
-    fails."""
+    """The averaged trim that the periodic trim just started from (remembered by
+    :mod:`insectdyn.flight.trim_numeric`: no simulation), kept in the task's result
+    (``averaged_trim``, or ``trim`` where the periodic one did not converge) to start a
+    child's averaged fallback (:func:`_start_trim`); None where it fails."""
     try:
         return trim(model, speed, aero=aero, method="averaged", n_steps=n_steps,
                     kinematics=kin, progress=progress).to_dict()
