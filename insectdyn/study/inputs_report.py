@@ -424,9 +424,11 @@ def inputs_sections(model: InsectModel, out: Path, aeros: Sequence[str],
                     calibrated_tasks: Mapping[str, Sequence[StudyTask]] | None = None,
                     preset: str = "default", progress: bool = True,
                     executor: SerialExecutor | DaskExecutor | None = None,
+                    units: Sequence[dict[str, Any]] | None = None,
                     ) -> tuple[dict[str, str], dict[str, Any]]:
     """The two sections as ({title: Markdown}, {key: numbers for results.json}); runs the
-    sensitivity units (:func:`run_sensitivity`) and writes their CSV into ``out``.
+    sensitivity units (:func:`run_sensitivity`; ``units``: those the caller ran already, of
+    the ``SENSITIVITY_AERO`` tasks in order) and writes their CSV into ``out``.
 
     ``calibrated``: the calibrated studies the caller ran (:func:`cheap_calibrated`, with the
     default preset); ``calibrated_tasks``: the calibrated tasks of the other models of the
@@ -436,8 +438,9 @@ def inputs_sections(model: InsectModel, out: Path, aeros: Sequence[str],
     numbers: dict[str, Any] = {}
     aero = SENSITIVITY_AERO
     if aero in summaries:
-        units = run_sensitivity(model, out / aero, tasks[aero], summaries[aero]["tasks"],
-                                progress, executor)
+        if units is None:
+            units = run_sensitivity(model, out / aero, tasks[aero], summaries[aero]["tasks"],
+                                    progress, executor)
         write_sensitivity_csv(units, out / f"sensitivity_{aero}.csv")
         sections[SENSITIVITY_TITLE] = sensitivity_markdown(units, tasks[aero][0].preset)
         numbers["sensitivity"] = {"aero": aero, "preset": tasks[aero][0].preset,

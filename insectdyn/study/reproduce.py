@@ -29,6 +29,7 @@ import json
 import math
 import sys
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -232,7 +233,12 @@ def run_paper_study(model: InsectModel, out: str | Path,
     ``out/calibrated/``. ``dof``: 6 runs the six-degree-of-freedom analysis with every model
     (the lateral modes; by default only with the quasi-steady ones, :func:`study_tasks`), 4
     with none."""
-    from insectdyn.study.inputs_report import cheap_calibrated, inputs_sections
+    from insectdyn.study.inputs_report import (
+        SENSITIVITY_AERO,
+        cheap_calibrated,
+        inputs_sections,
+        run_sensitivity,
+    )
     from insectdyn.study.report import write_paper_report
 
     if aeros is None:
@@ -252,15 +258,27 @@ def run_paper_study(model: InsectModel, out: str | Path,
     which = ", ".join(aeros) + ("" if preset == "default" else f"; {preset}")
     _compute(model, mains + cals, executor, progress,
              f"study ({which}{'; calibrated ' + ', '.join(s.aero for s in cals) if cals else ''})")
-    summaries = {s.aero: _finish_study(model, s) for s in mains}
+    sens = next((s for s in mains if s.aero == SENSITIVITY_AERO), None) if inputs else None
+    # on Dask, the sensitivity units run on the workers while this process draws the models'
+    # reports (one after the other, the two had taken a quarter of a --quick study)
+    pool = ThreadPoolExecutor(max_workers=1)
+    try:
+        units = None if sens is None or not isinstance(executor, DaskExecutor) else pool.submit(
+            run_sensitivity, model, sens.out, sens.tasks,
+            [sens.results[t.key] for t in sens.tasks], progress, executor)
+        summaries = {s.aero: _finish_study(model, s) for s in mains}
+        calibrated = {s.aero: _finish_study(model, s) for s in cals}
+        units = None if units is None else units.result()
+    finally:
+        pool.shutdown(wait=False)  # an interrupted study does not wait for the units
     tasks = {aero: study_tasks(aero, speeds, quick, n_steps, preset, dof) for aero in aeros}
     sections, numbers = {}, {}
     if inputs:  # the sensitivity table; the calibrated preset beside the default
-        calibrated = {s.aero: _finish_study(model, s) for s in cals}
         others = {a: study_tasks(a, speeds, quick, n_steps, "calibrated", dof)
                   for a in aeros if a not in calibrated}
         sections, numbers = inputs_sections(model, out, aeros, summaries, tasks, speeds,
-                                            calibrated, others, preset, progress, executor)
+                                            calibrated, others, preset, progress, executor,
+                                            units)
     return write_paper_report(model, out, summaries, tasks, speeds, quick=quick,
                               extra_sections={**sections, **(extra_sections or {})},
                               extra_results=numbers)

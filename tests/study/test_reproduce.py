@@ -128,3 +128,48 @@ def test_paper_study_sends_every_unfinished_task_in_one_batch(tmp_path, hawkmoth
     reproduce.run_paper_study(hawkmoth, tmp_path, ["qs", "qs+body"], [1.0, 2.0], quick=True,
                               progress=False, executor=ex)
     assert ex.batches == [[], []]
+
+
+def test_on_dask_the_sensitivity_runs_while_the_reports_are_drawn(tmp_path, hawkmoth,
+                                                                   monkeypatch):
+    """With a Dask executor run_paper_study hands the sensitivity batch to the workers from a
+    second thread while this process draws the models' reports (they had run one after the
+    other); the report is the same, byte for byte, as the serial run's."""
+    import threading
+
+    from insectdyn.study import reproduce
+    from insectdyn.study.executor import DaskExecutor, SerialExecutor
+    from insectdyn.study.tasks import run_task
+
+    events, drawing = [], threading.Event()
+
+    class InProcessDask(DaskExecutor):  # the Dask path of run_paper_study, tasks run here
+        def __init__(self):
+            pass
+
+        def run(self, model, tasks, stage, work=run_task, starts=None):
+            main = threading.current_thread() is threading.main_thread()
+            # off the main thread, the batch waits until a report is being drawn: the two
+            # overlap (a study that ran them in turn would time out here)
+            events.append(("batch", main, [t.key for t in tasks],
+                           None if main else drawing.wait(60)))
+            yield from SerialExecutor().run(model, tasks, stage, work, starts)
+
+    finish = reproduce._finish_study
+
+    def drawn(model, study):
+        drawing.set()
+        return finish(model, study)
+
+    monkeypatch.setattr(reproduce, "_finish_study", drawn)
+    args = (["qs"], [1.0])
+    dask = reproduce.run_paper_study(hawkmoth, tmp_path / "dask", *args, quick=True,
+                                     progress=False, executor=InProcessDask())
+    assert events == [("batch", True, ["qs_1.00_quick", "qs_calibrated-qs_1.00_quick"], None),
+                      ("batch", False, ["qs_1.00_quick"], True)]
+    serial = reproduce.run_paper_study(hawkmoth, tmp_path / "serial", *args, quick=True,
+                                       progress=False)
+    assert dask.keys() == serial.keys()
+    for name in ("results.json", "report.md", "sensitivity_qs.csv"):
+        assert ((tmp_path / "dask" / "quick" / name).read_bytes()
+                == (tmp_path / "serial" / "quick" / name).read_bytes()), name
