@@ -92,7 +92,7 @@ def _exact(p, cor, nc, n):
     return (s + e[0], om, sx + e[1], sy + e[2], sz + e[3], vx + e[4], vy + e[5], vz + e[6])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def panel_potential(p, cor, nc, n, cen, area, diam):
     """(source, doublet) potential at point p of a unit-strength panel (module conventions)."""
     dx, dy, dz = p[0] - cen[0], p[1] - cen[1], p[2] - cen[2]
@@ -103,7 +103,7 @@ def panel_potential(p, cor, nc, n, cen, area, diam):
     return panel_potential_exact(p, cor, nc, n, cen)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def panel_potential_exact(p, cor, nc, n, cen):
     """Exact (source, doublet) potentials of a unit flat panel, no far-field switch."""
     r = _exact(p, cor, nc, n)
@@ -113,7 +113,10 @@ def panel_potential_exact(p, cor, nc, n, cen):
 
 @njit(cache=True, inline="always")
 def panel_velocity(p, cor, nc, n, cen, area, diam, out_s, out_d):
-    """Velocities at p of a unit source (into out_s) and unit doublet (into out_d) panel."""
+    """Velocities at p of a unit source (into out_s) and unit doublet (into out_d) panel.
+    Inlined into its loops, where a call had built array views of the panel's corners and
+    normal for every pair (the body-on-wing kernel 2x faster, the same numbers); the exact
+    panel stays a call (inlined too, it doubled the kernels' compilation for few pairs)."""
     dx, dy, dz = p[0] - cen[0], p[1] - cen[1], p[2] - cen[2]
     d = np.sqrt(dx * dx + dy * dy + dz * dz)
     if d > FAR_FIELD * diam:
@@ -128,7 +131,7 @@ def panel_velocity(p, cor, nc, n, cen, area, diam, out_s, out_d):
     panel_velocity_exact(p, cor, nc, n, out_s, out_d)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def panel_velocity_exact(p, cor, nc, n, out_s, out_d):
     """Exact velocities of unit source and doublet flat panels, no far-field switch."""
     r = _exact(p, cor, nc, n)
@@ -202,26 +205,18 @@ def normal_velocity_coupling(points, normals, sigma, cor, nc, n, cen, area, diam
 
 
 @njit(cache=True, inline="always")
-def _point_panel(dx, dy, dz, d2, area, nx, ny, nz, sigma, mu):
-    """Velocity at offset d (|d|² = d2) from a panel's centroid of its point source and point
-    doublet (area, unit normal n, strengths sigma, mu): the far field of the module doc."""
-    inv = 1.0 / np.sqrt(d2)
-    f = area * inv * inv * inv / _FOUR_PI
-    nd = 3.0 * (nx * dx + ny * dy + nz * dz) * inv * inv
-    fs, fm = sigma * f, -mu * f
-    return (fs * dx + fm * (nx - nd * dx), fs * dy + fm * (ny - nd * dy),
-            fs * dz + fm * (nz - nd * dz))
-
-
-@njit(cache=True, inline="always")
 def _panel_induced(p, j, sigma, mu, cor, nc, n, cen, area, far2, vs, vd):
     """Velocity at ``p`` of panel ``j`` with strengths ``sigma[j]``, ``mu[j]``: point source
     and doublet beyond ``sqrt(far2[j])``, the exact panel nearer (``vs``, ``vd`` scratch)."""
     dx, dy, dz = p[0] - cen[j, 0], p[1] - cen[j, 1], p[2] - cen[j, 2]
     d2 = dx * dx + dy * dy + dz * dz
     if d2 > far2[j]:
-        return _point_panel(dx, dy, dz, d2, area[j], n[j, 0], n[j, 1], n[j, 2], sigma[j],
-                            mu[j])
+        inv = 1.0 / np.sqrt(d2)
+        f = area[j] * inv * inv * inv / _FOUR_PI
+        nd = 3.0 * (n[j, 0] * dx + n[j, 1] * dy + n[j, 2] * dz) * inv * inv
+        fs, fm = sigma[j] * f, -mu[j] * f
+        return (fs * dx + fm * (n[j, 0] - nd * dx), fs * dy + fm * (n[j, 1] - nd * dy),
+                fs * dz + fm * (n[j, 2] - nd * dz))
     panel_velocity_exact(p, cor[j], nc[j], n[j], vs, vd)
     return (sigma[j] * vs[0] + mu[j] * vd[0], sigma[j] * vs[1] + mu[j] * vd[1],
             sigma[j] * vs[2] + mu[j] * vd[2])
@@ -326,25 +321,6 @@ def _multipole_velocity(dx, dy, dz, q, pm, mm, Q):
             uz - (mm[2] + b * dz + 3.0 * s2 * inv2) * inv3)
 
 
-@njit(cache=True, inline="always")
-def _far_reach(order, starts, cen, diam, C):
-    """Per cluster k, the distance from its centre beyond which every panel of it is in its
-    point-singularity far field (the farthest centroid's offset plus FAR_FIELD times the
-    largest diameter), squared and widened by 1e-9 relative: a point beyond it passes every
-    per-panel test of :func:`_panel_induced` (so the fast path gives the same numbers)."""
-    nk = len(starts) - 1
-    out = np.empty(nk)
-    for k in range(nk):
-        rc = dmax = 0.0
-        for t in range(starts[k], starts[k + 1]):
-            j = order[t]
-            d = np.sqrt((cen[j, 0] - C[k, 0]) ** 2 + (cen[j, 1] - C[k, 1]) ** 2
-                        + (cen[j, 2] - C[k, 2]) ** 2)
-            rc, dmax = max(rc, d), max(dmax, diam[j])
-        out[k] = (rc + FAR_FIELD * dmax) ** 2 * (1.0 + 1e-9)
-    return out
-
-
 @njit(cache=True, parallel=True)
 def induced_velocity_clustered(points, sigma, mu, cor, nc, n, cen, area, diam, order, starts,
                                C, open2, p_starts, p_C, p_open2):
@@ -353,20 +329,9 @@ def induced_velocity_clustered(points, sigma, mu, cor, nc, n, cen, area, diam, o
     ``sqrt(p_open2[K])`` from the point acts through its multipole, else each of its
     clusters farther than ``sqrt(open2[k])`` through its own (monopole and dipole of the
     sources, dipole and first moment of the doublets; error of order θ² of the cluster's
-    velocity, θ = radius / distance), the panels of the nearer ones one by one.  A cluster
-    whose panels are all in their far field (:func:`_far_reach`) is summed by a loop over
-    copies of its panels' data in cluster order, which vectorises, then added in panel order:
-    the same numbers as panel by panel, 2x faster on a wake's points (measured)."""
+    velocity, θ = radius / distance), the panels of the nearer ones one by one."""
     q, pm, mm, Q = cluster_moments(sigma, mu, order, starts, n, cen, area, C)
     pq, ppm, pmm, pQ = cluster_moments(sigma, mu, order, starts[p_starts], n, cen, area, p_C)
-    reach2 = _far_reach(order, starts, cen, diam, C)
-    # the panels' far-field data in cluster order (contiguous for the vector loop)
-    ox, oy, oz = cen[order, 0].copy(), cen[order, 1].copy(), cen[order, 2].copy()
-    nx, ny, nz = n[order, 0].copy(), n[order, 1].copy(), n[order, 2].copy()
-    oa, osg, omu = area[order].copy(), sigma[order].copy(), mu[order].copy()
-    big = 0
-    for k in range(len(starts) - 1):
-        big = max(big, starts[k + 1] - starts[k])
     m = points.shape[0]
     out = np.zeros((m, 3))
     far2 = (FAR_FIELD * diam) ** 2
@@ -374,50 +339,28 @@ def induced_velocity_clustered(points, sigma, mu, cor, nc, n, cen, area, diam, o
         px, py, pz = points[i, 0], points[i, 1], points[i, 2]
         vs = np.empty(3)
         vd = np.empty(3)
-        wx, wy, wz = np.empty(big), np.empty(big), np.empty(big)
         ux = uy = uz = 0.0
         for kp in range(len(p_starts) - 1):
             dx, dy, dz = px - p_C[kp, 0], py - p_C[kp, 1], pz - p_C[kp, 2]
             if dx * dx + dy * dy + dz * dz > p_open2[kp]:
-                ax, ay, az = _multipole_velocity(dx, dy, dz, pq[kp], ppm[kp], pmm[kp], pQ[kp])
-                ux += ax
-                uy += ay
-                uz += az
+                wx, wy, wz = _multipole_velocity(dx, dy, dz, pq[kp], ppm[kp], pmm[kp], pQ[kp])
+                ux += wx
+                uy += wy
+                uz += wz
                 continue
             for k in range(p_starts[kp], p_starts[kp + 1]):
                 dx, dy, dz = px - C[k, 0], py - C[k, 1], pz - C[k, 2]
-                dk2 = dx * dx + dy * dy + dz * dz
-                if dk2 > open2[k]:
-                    ax, ay, az = _multipole_velocity(dx, dy, dz, q[k], pm[k], mm[k], Q[k])
-                    ux += ax
-                    uy += ay
-                    uz += az
+                if dx * dx + dy * dy + dz * dz > open2[k]:
+                    wx, wy, wz = _multipole_velocity(dx, dy, dz, q[k], pm[k], mm[k], Q[k])
+                    ux += wx
+                    uy += wy
+                    uz += wz
                     continue
-                t0, t1 = starts[k], starts[k + 1]
-                if dk2 > reach2[k]:  # every panel far: _panel_induced's far branch, vectorised
-                    _far_panels(px, py, pz, ox[t0:t1], oy[t0:t1], oz[t0:t1], nx[t0:t1],
-                                ny[t0:t1], nz[t0:t1], oa[t0:t1], osg[t0:t1], omu[t0:t1],
-                                wx, wy, wz)
-                    for t in range(t1 - t0):
-                        ux += wx[t]
-                        uy += wy[t]
-                        uz += wz[t]
-                    continue
-                for t in range(t0, t1):
-                    ax, ay, az = _panel_induced(points[i], order[t], sigma, mu, cor, nc, n,
+                for t in range(starts[k], starts[k + 1]):
+                    wx, wy, wz = _panel_induced(points[i], order[t], sigma, mu, cor, nc, n,
                                                 cen, area, far2, vs, vd)
-                    ux += ax
-                    uy += ay
-                    uz += az
+                    ux += wx
+                    uy += wy
+                    uz += wz
         out[i, 0], out[i, 1], out[i, 2] = ux, uy, uz
     return out
-
-
-@njit(cache=True, inline="always")
-def _far_panels(px, py, pz, cx, cy, cz, nx, ny, nz, area, sigma, mu, wx, wy, wz):
-    """:func:`_point_panel` of panels (their data in flat arrays) at p, into wx, wy, wz: a
-    loop with no branch, which vectorises."""
-    for t in range(len(cx)):
-        dx, dy, dz = px - cx[t], py - cy[t], pz - cz[t]
-        wx[t], wy[t], wz[t] = _point_panel(dx, dy, dz, dx * dx + dy * dy + dz * dz, area[t],
-                                           nx[t], ny[t], nz[t], sigma[t], mu[t])
