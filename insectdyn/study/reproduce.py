@@ -260,7 +260,8 @@ def run_paper_study(model: InsectModel, out: str | Path,
              f"study ({which}{'; calibrated ' + ', '.join(s.aero for s in cals) if cals else ''})")
     sens = next((s for s in mains if s.aero == SENSITIVITY_AERO), None) if inputs else None
     # on Dask, the sensitivity units run on the workers while this process draws the models'
-    # reports (one after the other, the two had taken a quarter of a --quick study)
+    # reports (one after the other they took a fifth of a --quick study, the main process
+    # drawing with both workers idle)
     pool = ThreadPoolExecutor(max_workers=1)
     try:
         units = None if sens is None or not isinstance(executor, DaskExecutor) else pool.submit(
