@@ -115,8 +115,8 @@ def panel_potential_exact(p, cor, nc, n, cen):
 def panel_velocity(p, cor, nc, n, cen, area, diam, out_s, out_d):
     """Velocities at p of a unit source (into out_s) and unit doublet (into out_d) panel.
     Inlined into its loops, where a call had built array views of the panel's corners and
-    normal for every pair (the body-on-wing kernel 2x faster, the same numbers); the exact
-    panel stays a call (inlined too, it doubled the kernels' compilation for few pairs)."""
+    normal for every pair (the body-on-wing kernel 1.6x faster, the same numbers); the
+    exact panel stays a call (inlined too, it added ~15 s of compilation for few pairs)."""
     dx, dy, dz = p[0] - cen[0], p[1] - cen[1], p[2] - cen[2]
     d = np.sqrt(dx * dx + dy * dy + dz * dz)
     if d > FAR_FIELD * diam:

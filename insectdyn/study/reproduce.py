@@ -118,6 +118,11 @@ class _ModelStudy:
     def todo(self) -> list[StudyTask]:
         return [t for t in self.tasks if t.key not in self.results]
 
+    @property
+    def ordered(self) -> list[dict[str, Any]]:
+        """The results in the order of the tasks (all of them finished)."""
+        return [self.results[t.key] for t in self.tasks]
+
 
 def _open_study(model: InsectModel, out: str | Path, aero: str, speeds: Sequence[float],
                 n_steps: int | None, quick: bool, preset: str,
@@ -182,9 +187,8 @@ def _parents_first(tasks: list[StudyTask], starts: dict) -> list[StudyTask]:
 def _finish_study(model: InsectModel, study: _ModelStudy) -> dict[str, Any]:
     """Report of one model's finished study (its tables, figures, ``results.json``)."""
     out = study.out
-    ordered = [study.results[t.key] for t in study.tasks]
-    summary = write_report(ordered, out, study.aero)
-    summary["figures"].update(wingbeat_figures(model, ordered, out, study.tasks))
+    summary = write_report(study.ordered, out, study.aero)
+    summary["figures"].update(wingbeat_figures(model, study.ordered, out, study.tasks))
     # names relative to the folder: a moved or copied results folder stays the same study
     summary["figures"] = {k: Path(v).relative_to(out).as_posix()
                           for k, v in summary["figures"].items()}
@@ -261,17 +265,18 @@ def run_paper_study(model: InsectModel, out: str | Path,
     sens = next((s for s in mains if s.aero == SENSITIVITY_AERO), None) if inputs else None
     # on Dask, the sensitivity units run on the workers while this process draws the models'
     # reports (one after the other they took a fifth of a --quick study, the main process
-    # drawing with both workers idle)
-    pool = ThreadPoolExecutor(max_workers=1)
+    # drawing with both workers idle); serially they run in inputs_sections, after the reports
+    pool = (ThreadPoolExecutor(max_workers=1)
+            if sens is not None and isinstance(executor, DaskExecutor) else None)
     try:
-        units = None if sens is None or not isinstance(executor, DaskExecutor) else pool.submit(
-            run_sensitivity, model, sens.out, sens.tasks,
-            [sens.results[t.key] for t in sens.tasks], progress, executor)
+        pending = None if pool is None else pool.submit(
+            run_sensitivity, model, sens.out, sens.tasks, sens.ordered, progress, executor)
         summaries = {s.aero: _finish_study(model, s) for s in mains}
         calibrated = {s.aero: _finish_study(model, s) for s in cals}
-        units = None if units is None else units.result()
+        units = None if pending is None else pending.result()
     finally:
-        pool.shutdown(wait=False)  # an interrupted study does not wait for the units
+        if pool is not None:
+            pool.shutdown(wait=False)  # an interrupted study does not wait for the units
     tasks = {aero: study_tasks(aero, speeds, quick, n_steps, preset, dof) for aero in aeros}
     sections, numbers = {}, {}
     if inputs:  # the sensitivity table; the calibrated preset beside the default
