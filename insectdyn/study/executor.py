@@ -17,7 +17,7 @@ from typing import Any
 
 from insectdyn.errors import ParameterError
 from insectdyn.model.urdf import InsectModel
-from insectdyn.study.tasks import StudyTask, run_task
+from insectdyn.study.tasks import StudyTask, compile_kernels, kernel_warmups, run_task
 
 Stage = Callable[[str, str], None]
 """Receives (task key, stage) while a task runs."""
@@ -131,7 +131,7 @@ class DaskExecutor:
             futures[fut] = task
             return fut
 
-        first = []
+        first = self._warm_up(shared, tasks, len(tasks))
         for task in tasks:
             start = starts.get(task)
             if isinstance(start, StudyTask):
@@ -144,6 +144,9 @@ class DaskExecutor:
         done = as_completed(first)
         try:
             for fut in done:
+                if fut not in futures:  # a warm-up: its error (if any) is the tasks' own
+                    fut.result()
+                    continue
                 task, result = futures[fut], fut.result()
                 for child in waiting.pop(task, []):
                     done.add(submit(child, result))
@@ -152,6 +155,18 @@ class DaskExecutor:
             self.client.unsubscribe_topic(STAGE_TOPIC)
             for fut in futures:
                 fut.cancel()
+
+    def _warm_up(self, shared, tasks: Sequence[StudyTask], top: int) -> list:
+        """With more than one worker: the numba compilation of the batch's models
+        (:func:`~insectdyn.study.tasks.kernel_warmups`), each once, ahead of every task, so
+        that the other workers load it from numba's cache. Both workers of ``make reproduce``
+        otherwise compiled the ``uvlm+body`` kernels at the same time (45-50 s each), when the
+        first two ``uvlm+body`` tasks started."""
+        if len(self.client.scheduler_info().get("workers", {})) < 2:
+            return []
+        return [self.client.submit(_run_on_worker, shared, task, compile_kernels, pure=False,
+                                   priority=top + 1 + i)
+                for i, task in enumerate(reversed(kernel_warmups(tasks)))]
 
     def _scattered(self, model: InsectModel):
         """The model on every worker, sent once per executor, not per task nor per batch: a

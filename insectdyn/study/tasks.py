@@ -12,11 +12,17 @@ from __future__ import annotations
 import contextlib
 import inspect
 import math
+import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
+import numpy as np
+
 from insectdyn.aero import AeroModel, model_class
+from insectdyn.aero.base import resolve_aero
 from insectdyn.errors import ConvergenceError
+from insectdyn.flight.averaging import tethered_average
 from insectdyn.flight.results import Progress, TrimResult, check_speed, no_progress
 from insectdyn.flight.stability import floquet, stability
 from insectdyn.flight.trim import trim
@@ -282,6 +288,45 @@ def run_lateral(model: InsectModel, task: StudyTask, tr: TrimResult,
     return out
 
 
+WARMUP_STEPS = 16
+"""Time steps of the one wingbeat of :func:`compile_kernels` (the kernels' types do not depend
+on it)."""
+
+
+def kernel_warmups(tasks: Sequence[StudyTask]) -> list[StudyTask]:
+    """One task per distinct (aerodynamic model, options) of ``tasks`` whose model has no CasADi
+    form (its numba kernels compile at their first call: with an empty cache about 10 s for
+    ``uvlm``, 45-50 s more for ``uvlm+body`` on this project's machines), leaving out a model
+    that another of them starts from (:attr:`StudyTask.start`: the wings of a with-body model,
+    whose kernels its wingbeat compiles too): what :func:`compile_kernels` runs once on one Dask
+    worker before the study's tasks, so that the other workers load numba's cache instead of
+    compiling the same kernels at the same time."""
+    kept: dict[tuple, StudyTask] = {}
+    for t in tasks:
+        if not model_class(t.aero).has_casadi_form:
+            kept.setdefault((t.aero, t.options), t)
+    starts = {(t.start, t.options) for t in kept.values()}
+    return [t for key, t in kept.items() if key not in starts]
+
+
+def compile_kernels(model: InsectModel, task: StudyTask, progress: Progress = no_progress,
+                    ) -> dict[str, Any]:
+    """Compile the numba kernels of ``task``'s aerodynamic model into numba's on-disk cache
+    (``cache=True``) by one tethered wingbeat of :data:`WARMUP_STEPS` steps from rest at the
+    task's speed, lattice and options (:func:`~insectdyn.flight.averaging.tethered_average`):
+    every kernel a task of the model calls (checked with numba's compile events: after it a
+    ``--quick`` ``uvlm+body`` task and a default-resolution wingbeat compile nothing). No result
+    depends on it: a kernel loaded from the cache is the one compiled. Returns the model's
+    name and the wall time."""
+    tic = time.perf_counter()
+    progress(f"compiling the {task.aero} kernels (numba, once for all workers)")
+    aero = resolve_aero(task.aero_model(model), model)
+    kin = kinematics_preset(task.speed, model.geometry.planform.r2, task.preset)
+    tethered_average(model, kin, aero, np.array([task.speed, 0.0]), 0.0, -kin.body_angle,
+                     WARMUP_STEPS, 1)
+    return {"aero": task.aero, "seconds": time.perf_counter() - tic}
+
+
 _FAILED = ConvergenceError  # a solver that failed; bad input (ParameterError) reaches the user
 
 
@@ -297,5 +342,5 @@ def no_trim() -> dict[str, Any]:
             "residual": math.inf, "converged": False, "method": "failed"}
 
 
-__all__ = ["StudyTask", "lateral_by_default", "no_trim", "run_lateral", "run_task",
-           "start_model"]
+__all__ = ["StudyTask", "compile_kernels", "kernel_warmups", "lateral_by_default", "no_trim",
+           "run_lateral", "run_task", "start_model"]

@@ -47,6 +47,13 @@ def test_dask_two_workers_equal_serial(qs_reference, tmp_path, hawkmoth):
                                     starts))
         with pytest.raises(ValueError, match="qs_1.00, which is not in the batch"):
             list(executor.run(hawkmoth, pair[1:], lambda key, stage: None, _echo_start, starts))
+        # a batch with a UVLM task: its kernels compiled once, on a worker, ahead of it
+        # (kernel_warmups); the warm-up is not one of the batch's results
+        uvlm = StudyTask("uvlm", 1.0, 16, (("nc", 2), ("ns", 4)), "quick")
+        warm = []
+        assert dict(executor.run(hawkmoth, [uvlm], lambda key, stage: warm.append(stage),
+                                 _echo_start)) == {uvlm: {"key": uvlm.key, "start": None}}
+        assert warm == ["compiling the uvlm kernels (numba, once for all workers)"]
         # the sensitivity units (another work function) on the workers: the serial numbers
         tasks = reproduce.study_tasks("qs", [0.0, 1.0])
         results = summary["tasks"][:2]
@@ -80,6 +87,20 @@ def test_dask_two_workers_equal_serial(qs_reference, tmp_path, hawkmoth):
     # the workers' stages reached the client's bar
     assert any(stage.startswith("trim periodic: ") and "residual" in stage
                for _, stage in stages)
+
+
+def test_kernel_warmups_one_per_numba_model_and_options():
+    """The warm-ups of a batch: one task per (model without a CasADi form, options), none for
+    the wings a with-body model starts from (its wingbeat compiles their kernels too)."""
+    from insectdyn.study.reproduce import study_tasks
+    from insectdyn.study.tasks import kernel_warmups
+
+    tasks = [t for a in ("qs", "qs+body", "uvlm", "uvlm+body") for t in study_tasks(a, SPEEDS)]
+    assert [t.key for t in kernel_warmups(tasks)] == [f"uvlm+body_{float(SPEEDS[0]):.2f}"]
+    wings = study_tasks("uvlm", SPEEDS) + study_tasks("uvlm", SPEEDS, quick=True)
+    assert [(t.aero, t.resolution) for t in kernel_warmups(wings)] == [
+        ("uvlm", "default"), ("uvlm", "quick")]
+    assert kernel_warmups(study_tasks("qs", SPEEDS)) == []
 
 
 def _leaves(x, path: str) -> dict:
