@@ -41,8 +41,13 @@ def task_status(result: dict[str, Any] | None, why_missing: str = "") -> dict[st
         else:
             why = f"periodic residual {failed['residual']:.1e}"
         return {"mark": AVERAGED, "trim": "averaged", "note": f"averaged trim, {why}"}
-    note = "" if "stability" in result else (result.get("error") or "no stability")
-    return {"mark": "", "trim": t["method"], "note": note}
+    notes = [] if "stability" in result else [result.get("error") or "no stability"]
+    if "continued_from" in result:  # insectdyn.study.tasks.continuation_speeds
+        own = result["own_start_trim"]
+        why = own.get("error") or f"residual {own['residual']:.1e}"
+        notes.insert(0, f"periodic trim from the {result['continued_from']:g} m/s orbit "
+                        f"(from its own start: {why})")
+    return {"mark": "", "trim": t["method"], "note": "; ".join(notes)}
 
 
 def eigen_status(status: dict[str, Any], result: dict[str, Any] | None,

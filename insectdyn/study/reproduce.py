@@ -45,7 +45,12 @@ from insectdyn.study.frames import snapshot_frame
 from insectdyn.study.progress import StudyProgress
 from insectdyn.study.report import has_body, task_status
 from insectdyn.study.store import TaskStore, study_manifest, write_atomic
-from insectdyn.study.tasks import StudyTask, calibrated_preset, start_model
+from insectdyn.study.tasks import (
+    StudyTask,
+    calibrated_preset,
+    continuation_speeds,
+    start_model,
+)
 from insectdyn.viz.figures import (
     PAPER_TABLE1,
     eigenvalue_map,
@@ -100,7 +105,8 @@ def study_tasks(aero: str, speeds: Sequence[float], quick: bool = False,
     if preset == "calibrated":
         preset = calibrated_preset(aero)
     lateral = None if dof is None else dof == 6
-    return [StudyTask(aero, float(s), steps, options, name, preset, lateral, start_model(aero))
+    return [StudyTask(aero, float(s), steps, options, name, preset, lateral, start_model(aero),
+                      continuation_speeds(aero, float(s), speeds))
             for s in speeds]
 
 
@@ -176,12 +182,25 @@ def _compute(model: InsectModel, studies: Sequence[_ModelStudy],
 
 def _parents_first(tasks: list[StudyTask], starts: dict) -> list[StudyTask]:
     """``tasks`` in their order, except that the tasks others start from (the tasks of
-    ``starts``) go first, all of them: their children wait for them, and a parent left late
-    (the hover ``uvlm`` task, sorted last of the UVLM's by speed) kept its child, the longest
-    chain, to the end on one worker while the other had nothing to do (make reproduce, 2
-    workers: 2-3 minutes of the tail; benchmarks/README.md)."""
+    ``starts``) go first, all of them, each after the task it starts from itself (a ``uvlm``
+    task after the one at the next lower speed, :attr:`StudyTask.continue_from`): their
+    children wait for them, and a parent left late (the hover ``uvlm`` task, sorted last of
+    the UVLM's by speed) kept its child, the longest chain, to the end on one worker while the
+    other had nothing to do (make reproduce, 2 workers: 2-3 minutes of the tail;
+    benchmarks/README.md)."""
     parents = {p for p in starts.values() if isinstance(p, StudyTask)}
-    return [t for t in tasks if t in parents] + [t for t in tasks if t not in parents]
+    order: list[StudyTask] = []
+
+    def place(task: StudyTask) -> None:
+        if task in order:
+            return
+        if isinstance(parent := starts.get(task), StudyTask):
+            place(parent)
+        order.append(task)
+
+    for task in [t for t in tasks if t in parents] + [t for t in tasks if t not in parents]:
+        place(task)
+    return order
 
 
 def _finish_study(model: InsectModel, study: _ModelStudy) -> dict[str, Any]:

@@ -46,7 +46,11 @@ class StudyTask:
     monodromy with the lateral modes, :func:`insectdyn.flight.lateral.stability6`); ``None``
     (the default) is the model's default, :func:`lateral_by_default` (the models with a
     CasADi form only); ``start``: the model whose periodic trim at the same speed starts this
-    task's (:attr:`parent`, :func:`run_task`), :func:`start_model` for the study's tasks."""
+    task's (:attr:`parent`, :func:`run_task`), :func:`start_model` for the study's tasks;
+    ``continue_from``: the study's lower speeds (ascending) for a task without a ``start``
+    whose periodic trim, where it does not converge from its own start, continues from the
+    periodic orbit at the nearest of them (:attr:`parent`, :func:`continuation_speeds`); with
+    a ``start``, its parent's."""
 
     aero: str
     speed: float
@@ -56,6 +60,7 @@ class StudyTask:
     preset: str = "default"
     lateral: bool | None = None
     start: str | None = None
+    continue_from: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if self.lateral is None:
@@ -82,15 +87,24 @@ class StudyTask:
             d.pop("lateral")
         if self.start is None:  # ... and before warm starts
             d.pop("start")
+        if not self.continue_from:  # ... and before the continuation in speed
+            d.pop("continue_from")
+        else:
+            d["continue_from"] = list(self.continue_from)
         return d
 
     @property
     def parent(self) -> StudyTask | None:
         """The task of the ``start`` model at the same speed and resolution, whose trim starts
-        this one's; None without a ``start``."""
-        if self.start is None:
-            return None
-        return replace(self, aero=self.start, start=None)
+        this one's; without a ``start``, the task at the nearest lower speed of
+        ``continue_from``, whose periodic orbit the trim continues from where its own does
+        not converge; else None."""
+        if self.start is not None:
+            return replace(self, aero=self.start, start=None)
+        if self.continue_from:
+            return replace(self, speed=self.continue_from[-1],
+                           continue_from=self.continue_from[:-1])
+        return None
 
     def aero_model(self, model: InsectModel) -> str | AeroModel:
         """The aerodynamic model the solvers get: the registered name at the class's defaults,
@@ -127,6 +141,21 @@ def start_model(aero: str) -> str | None:
     if "+" not in aero or model_class(aero).has_casadi_form or model_class(wings).has_casadi_form:
         return None
     return wings
+
+
+def continuation_speeds(aero: str, speed: float, speeds: Sequence[float]) -> tuple[float, ...]:
+    """The lower speeds of ``speeds`` (ascending) that a task of ``aero`` at ``speed`` continues
+    from (:attr:`StudyTask.continue_from`): for a model trimmed by simulation that starts from
+    its own kinematics (``uvlm``), whose periodic trim, where it does not converge from the
+    quasi-steady and averaged start, starts again from the periodic orbit at the next lower
+    speed (:func:`run_task`). At 4 m/s with the default inputs the ``uvlm`` solve from its own
+    start stops at a local minimum of the residual (‖r‖₂ 0.13), from the 3 m/s orbit it
+    converges in 34 evaluations. A with-body model that starts from its wings' trim at its own
+    speed (:func:`start_model`) gets its wings' speeds (those of its parent task); a model with
+    a CasADi form none (its trims converge)."""
+    if model_class(start_model(aero) or aero).has_casadi_form:
+        return ()
+    return tuple(sorted(float(s) for s in speeds if float(s) < speed))
 
 
 def calibrated_preset(aero: str) -> str:
@@ -166,9 +195,9 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
         out["preset"] = task.preset
     stage = "periodic trim"
     try:
-        if task.parent is not None and start is None:
+        if task.start is not None and start is None:
             start = _parent_trims(model, task.parent, kin, progress)
-        initial = _start_trim(start, "periodic")
+        initial = _start_trim(start, "periodic") if task.start is not None else None
         try:
             # a start carries its kinematics (the same preset's, trimmed)
             tr = trim(model, speed, aero=aero, n_steps=n_steps,
@@ -187,6 +216,8 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
             elif initial is None and not model_class(task.aero).has_casadi_form:
                 out["averaged_trim"] = _averaged_start(model, speed, aero, n_steps, kin,
                                                        progress)
+        if tr is None and task.start is None and task.continue_from:
+            tr = _continue(model, task, aero, kin, start, out, progress)
         if tr is None:
             stage = "averaged trim"
             initial = _start_trim(start, "averaged")
@@ -211,6 +242,40 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
         why = _why(exc) if stage == "periodic trim" else f"{stage} failed ({_why(exc)})"
         out["error"] = "; ".join(filter(None, [out.get("error"), why]))
     return out
+
+
+def _continue(model: InsectModel, task: StudyTask, aero: str | AeroModel,
+              kin: WingKinematics | None, start: dict[str, Any] | None, out: dict[str, Any],
+              progress: Progress) -> TrimResult | None:
+    """The periodic trim of a task whose own start did not converge, started again from the
+    periodic orbit at the next lower speed (:attr:`StudyTask.continue_from`): ``start``, that
+    task's result (computed here, :func:`run_task`, where not given: the same numbers). When
+    it converges, it is the task's trim and the own start's solve stays in the result as
+    ``own_start_trim`` (``continued_from``: the speed); when it does not, or the lower speed
+    has no periodic orbit, the task goes on as before (its averaged fallback), the attempt
+    kept as ``continuation_failed``."""
+    parent = task.parent
+    if start is None:
+        start = run_task(model, parent, progress)
+    orbit = start.get("trim") or {}
+    if not (orbit.get("method") == "periodic" and orbit.get("converged")
+            and orbit.get("jacobian") is not None):
+        return None
+    progress(f"trim periodic: from the {parent.speed:g} m/s orbit")
+    try:
+        tr = trim(model, task.speed, aero=aero, n_steps=task.n_steps, progress=progress,
+                  initial=TrimResult.from_dict(orbit))
+    except _FAILED as exc:
+        out["continuation_failed"] = {**no_trim(), "error": _why(exc)}
+        return None
+    if not tr.converged:
+        out["continuation_failed"] = tr.to_dict()
+        return None
+    out["own_start_trim"] = out.pop("periodic_trim_failed")
+    out.pop("error")
+    out["trim"], out["continued_from"] = tr.to_dict(), parent.speed
+    out["averaged_trim"] = _averaged_start(model, task.speed, aero, task.n_steps, kin, progress)
+    return tr
 
 
 def _parent_trims(model: InsectModel, parent: StudyTask, kin: WingKinematics | None,
@@ -342,5 +407,5 @@ def no_trim() -> dict[str, Any]:
             "residual": math.inf, "converged": False, "method": "failed"}
 
 
-__all__ = ["StudyTask", "compile_kernels", "kernel_warmups", "lateral_by_default", "no_trim",
-           "run_lateral", "run_task", "start_model"]
+__all__ = ["StudyTask", "compile_kernels", "continuation_speeds", "kernel_warmups",
+           "lateral_by_default", "no_trim", "run_lateral", "run_task", "start_model"]

@@ -108,3 +108,81 @@ def test_a_childs_averaged_fallback_is_the_same_from_its_parents_result_or_its_o
     assert given["periodic_trim_failed"]["local_minimum"]
     assert given["trim"]["method"] == "averaged"
     assert given == run_task(hawkmoth, child)
+
+
+def test_uvlm_tasks_continue_in_speed_and_their_body_tasks_follow_the_same_parents():
+    """A ``uvlm`` task's fallback parent is the ``uvlm`` task at the next lower speed of the
+    study (its own ``continue_from`` one shorter), a ``uvlm+body`` task's parent the ``uvlm``
+    task at its speed exactly as the batch holds it; CasADi models continue from nothing."""
+    from insectdyn.study.tasks import continuation_speeds
+
+    speeds = [0.0, 1.0, 2.0, 3.0, 4.0]
+    wings, bodies = study_tasks("uvlm", speeds), study_tasks("uvlm+body", speeds)
+    assert wings[0].continue_from == () and wings[0].parent is None
+    assert wings[4].continue_from == (0.0, 1.0, 2.0, 3.0)
+    assert [w.parent for w in wings[1:]] == wings[:-1]
+    assert [b.parent for b in bodies] == wings
+    assert wings[2].spec()["continue_from"] == [0.0, 1.0]
+    assert "continue_from" not in wings[0].spec()
+    assert continuation_speeds("qs", 4.0, speeds) == ()
+    assert continuation_speeds("qs+body", 4.0, speeds) == ()
+    assert all(t.continue_from == () for t in study_tasks("qs+body", speeds))
+
+
+def _fake_trim(converged_from_start: bool):
+    """A stand-in for :func:`insectdyn.flight.trim.trim` that does not converge from a task's
+    own start and converges (or not) from a given ``initial``; calls recorded."""
+    from insectdyn.flight.results import TrimResult
+
+    calls = []
+
+    def fake(model, speed, aero="qs", method="periodic", initial=None, **kw):
+        calls.append((speed, method, initial))
+        tr = trim(model, speed, aero="qs", n_steps=24)
+        ok = method == "periodic" and initial is not None and converged_from_start
+        d = {**tr.to_dict(), "method": method, "converged": ok,
+             "residual": 1e-9 if ok else 0.13, "unknowns": [float(speed)] * 7,
+             "jacobian": np.eye(7).tolist(), "local_minimum": not ok}
+        return TrimResult.from_dict(d)
+
+    return fake, calls
+
+
+@pytest.mark.parametrize("converges", [True, False])
+def test_a_trim_that_fails_from_its_own_start_continues_from_the_lower_speeds_orbit(
+        hawkmoth, monkeypatch, converges):
+    """The continuation's bookkeeping (the solves replaced by a stand-in): from its own start
+    the periodic trim does not converge, so the task starts it again from the orbit of its
+    parent's result; converged, that is the task's trim (no error, the own start's solve kept
+    as ``own_start_trim``, the table's note says so); not converged, the task goes on to its
+    averaged fallback as before, with the attempt kept."""
+    from insectdyn.study import tasks as tasks_mod
+    from insectdyn.study.marks import task_status
+
+    fake, calls = _fake_trim(converges)
+    monkeypatch.setattr(tasks_mod, "trim", fake)
+    monkeypatch.setattr(tasks_mod, "stability", lambda *a, **k: _Dict({"ok": 1}))
+    monkeypatch.setattr(tasks_mod, "floquet", lambda *a, **k: _Dict({"ok": 2}))
+    task = study_tasks("uvlm", [3.0, 4.0])[1]
+    orbit = {**fake(hawkmoth, 3.0, initial=object()).to_dict(), "converged": True}
+    calls.clear()
+    out = tasks_mod.run_task(hawkmoth, task, start={"trim": orbit})
+    assert [(s, m, i is None) for s, m, i in calls][:2] == [(4.0, "periodic", True),
+                                                            (4.0, "periodic", False)]
+    assert calls[1][2].unknowns == [3.0] * 7  # from the 3 m/s orbit
+    if converges:
+        assert out["trim"]["converged"] and out["continued_from"] == 3.0
+        assert "error" not in out and "periodic_trim_failed" not in out
+        assert out["own_start_trim"]["residual"] == 0.13
+        note = task_status(out)["note"]
+        assert note.startswith("periodic trim from the 3 m/s orbit (from its own start: "
+                               "residual 1.3e-01)")
+    else:
+        assert out["continuation_failed"]["residual"] == 0.13
+        assert out["periodic_trim_failed"]["residual"] == 0.13 and "error" in out
+        assert calls[-1][1] == "averaged"
+
+
+class _Dict(dict):
+    def to_dict(self):
+        return dict(self)
