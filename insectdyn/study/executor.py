@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import sys
+import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
@@ -80,6 +81,28 @@ def _numba_threads_plugin():
     return NumbaThreads()
 
 
+class ParentResult:
+    """The result of the task that a task continues from (:attr:`StudyTask.continue_from`),
+    fetched on the worker when the task asks for it (its own trim did not converge): the future
+    of that task, which the client puts in the Dask ``Variable`` ``name`` when it submits it.
+    The task runs its own start without waiting for it (the 4 m/s ``uvlm`` task's own solve,
+    about 100 s, beside the lower speeds' tasks). While it waits, the worker's slot is free for
+    another task (``secede``). (A ``Future`` made on the worker from the task's key stayed
+    pending for ever when the key was submitted after it.)"""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __call__(self) -> dict[str, Any]:
+        from distributed import Variable, get_client, rejoin, secede
+
+        secede()
+        try:
+            return Variable(self.name, client=get_client()).get().result()
+        finally:
+            rejoin()
+
+
 class DaskExecutor:
     """Tasks on a Dask cluster: a new ``LocalCluster`` of ``workers`` single-threaded worker
     processes, or the existing cluster at ``scheduler``."""
@@ -107,11 +130,14 @@ class DaskExecutor:
             work: Work = run_task, starts: Starts | None = None,
             ) -> Iterator[tuple[StudyTask, dict[str, Any]]]:
         """``tasks`` submitted in their order as priority; a task that starts from another of
-        the batch is submitted when that one's result is back, with it. (Given as a Dask
-        dependency instead, it went to a worker the moment its parent finished, ahead of the
-        waiting tasks without dependencies whatever their priority — Dask queues only those —
-        so the hover ``uvlm`` task, the parent of the longest chain, ran last.)"""
-        from distributed import as_completed
+        the batch is submitted when that one's result is back, with it; a task that only
+        continues from another (:attr:`StudyTask.continue_from`: its parent's result needed
+        only where its own trim does not converge) at once, with a :class:`ParentResult`.
+        (Given as a Dask dependency instead, a child went to a worker the moment its parent
+        finished, ahead of the waiting tasks without dependencies whatever their priority —
+        Dask queues only those — so the hover ``uvlm`` task, the parent of the longest chain,
+        ran last.)"""
+        from distributed import Variable, as_completed
 
         if not tasks:
             return
@@ -120,6 +146,9 @@ class DaskExecutor:
         shared = self._scattered(model)
         starts = starts or {}
         priority = {task: len(tasks) - i for i, task in enumerate(tasks)}
+        lazy = {start for task, start in starts.items()
+                if isinstance(start, StudyTask) and task.start is None and task.continue_from}
+        names = {p: f"insectdyn-{p.key}-{uuid.uuid4().hex}" for p in lazy}  # ParentResult
         waiting: dict[StudyTask, list[StudyTask]] = {}  # parent -> its children in the batch
         futures: dict = {}
 
@@ -129,6 +158,8 @@ class DaskExecutor:
             fut = self.client.submit(_run_on_worker, shared, task, work, *start, pure=False,
                                      priority=priority[task])
             futures[fut] = task
+            if task in names:
+                Variable(names[task], client=self.client).set(fut)
             return fut
 
         first = self._warm_up(shared, tasks, len(tasks))
@@ -138,7 +169,10 @@ class DaskExecutor:
                 if start not in priority:  # it would wait for ever
                     raise ValueError(f"starts: {task.key} starts from {start.key}, which is "
                                      "not in the batch (give its result instead)")
-                waiting.setdefault(start, []).append(task)
+                if task.start is None and task.continue_from:  # needed where its trim fails
+                    first.append(submit(task, ParentResult(names[start])))
+                else:
+                    waiting.setdefault(start, []).append(task)
             else:
                 first.append(submit(task, *(() if start is None else (start,))))
         done = as_completed(first)
@@ -155,6 +189,8 @@ class DaskExecutor:
             self.client.unsubscribe_topic(STAGE_TOPIC)
             for fut in futures:
                 fut.cancel()
+            for name in names.values():
+                Variable(name, client=self.client).delete()
 
     def _warm_up(self, shared, tasks: Sequence[StudyTask], top: int) -> list:
         """With more than one worker: the numba compilation of the batch's models

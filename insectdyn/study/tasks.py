@@ -13,7 +13,7 @@ import contextlib
 import inspect
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
@@ -149,7 +149,7 @@ def continuation_speeds(aero: str, speed: float, speeds: Sequence[float]) -> tup
     its own kinematics (``uvlm``), whose periodic trim, where it does not converge from the
     quasi-steady and averaged start, starts again from the periodic orbit at the next lower
     speed (:func:`run_task`). At 4 m/s with the default inputs the ``uvlm`` solve from its own
-    start stops at a local minimum of the residual (‖r‖₂ 0.13), from the 3 m/s orbit it
+    start stops at a local minimum of the residual (‖r‖∞ 1.6e-3), from the 3 m/s orbit it
     converges in 34 evaluations. A with-body model that starts from its wings' trim at its own
     speed (:func:`start_model`) gets its wings' speeds (those of its parent task); a model with
     a CasADi form none (its trims converge)."""
@@ -165,8 +165,13 @@ def calibrated_preset(aero: str) -> str:
     return f"calibrated-{aero.split('+')[0]}"
 
 
+Start = dict[str, Any] | Callable[[], dict[str, Any]] | None
+"""What :func:`run_task` starts from: its parent's result, a callable that returns it (a
+continuation's, called only where it is needed), or None."""
+
+
 def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progress,
-             start: dict[str, Any] | None = None) -> dict[str, Any]:
+             start: Start = None) -> dict[str, Any]:
     """Trim, cycle-averaged stability and Floquet analysis of one task.
 
     A task with a ``start`` model begins its periodic trim at that model's periodic trim
@@ -245,11 +250,12 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
 
 
 def _continue(model: InsectModel, task: StudyTask, aero: str | AeroModel,
-              kin: WingKinematics | None, start: dict[str, Any] | None, out: dict[str, Any],
+              kin: WingKinematics | None, start: Start, out: dict[str, Any],
               progress: Progress) -> TrimResult | None:
     """The periodic trim of a task whose own start did not converge, started again from the
     periodic orbit at the next lower speed (:attr:`StudyTask.continue_from`): ``start``, that
-    task's result (computed here, :func:`run_task`, where not given: the same numbers). When
+    task's result, or a callable that returns it (on Dask, where the task did not wait for it),
+    computed here (:func:`run_task`) where not given: the same numbers. When
     it converges, it is the task's trim and the own start's solve stays in the result as
     ``own_start_trim`` (``continued_from``: the speed); when it does not, or the lower speed
     has no periodic orbit, the task goes on as before (its averaged fallback), the attempt
@@ -257,6 +263,9 @@ def _continue(model: InsectModel, task: StudyTask, aero: str | AeroModel,
     parent = task.parent
     if start is None:
         start = run_task(model, parent, progress)
+    elif callable(start):  # on Dask: fetched now, where it is needed (executor.ParentResult)
+        progress(f"trim: waiting for the {parent.speed:g} m/s orbit")
+        start = start()
     orbit = start.get("trim") or {}
     if not (orbit.get("method") == "periodic" and orbit.get("converged")
             and orbit.get("jacobian") is not None):

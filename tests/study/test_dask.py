@@ -47,13 +47,17 @@ def test_dask_two_workers_equal_serial(qs_reference, tmp_path, hawkmoth):
                                     starts))
         with pytest.raises(ValueError, match="qs_1.00, which is not in the batch"):
             list(executor.run(hawkmoth, pair[1:], lambda key, stage: None, _echo_start, starts))
-        # a batch with a UVLM task: its kernels compiled once, on a worker, ahead of it
-        # (kernel_warmups); the warm-up is not one of the batch's results
-        uvlm = StudyTask("uvlm", 1.0, 16, (("nc", 2), ("ns", 4)), "quick")
+        # a batch with UVLM tasks: their kernels compiled once, on a worker, ahead of them
+        # (kernel_warmups); the warm-up is not one of the batch's results. The 2 m/s task,
+        # which continues from the 1 m/s one only where its own trim fails, runs at once and
+        # reads that one's result on the worker when it asks for it (ParentResult)
+        low, high = reproduce.study_tasks("uvlm", [1.0, 2.0], quick=True)
         warm = []
-        assert dict(executor.run(hawkmoth, [uvlm], lambda key, stage: warm.append(stage),
-                                 _echo_start)) == {uvlm: {"key": uvlm.key, "start": None}}
-        assert warm == ["compiling the uvlm kernels (numba, once for all workers)"]
+        got = dict(executor.run(hawkmoth, [high, low], lambda key, stage: warm.append(stage),
+                                _call_start, {high: low}))
+        assert got == {low: {"key": low.key, "start": None, "lazy": False},
+                       high: {"key": high.key, "start": low.key, "lazy": True}}
+        assert "compiling the uvlm kernels (numba, once for all workers)" in warm
         # the sensitivity units (another work function) on the workers: the serial numbers
         tasks = reproduce.study_tasks("qs", [0.0, 1.0])
         results = summary["tasks"][:2]
@@ -122,6 +126,13 @@ def _starts_case():
 def _echo_start(model, task, progress, start=None):
     """A work function that says what it started from (cloudpickle sends it by value)."""
     return {"key": task.key, "start": None if start is None else start["key"]}
+
+
+def _call_start(model, task, progress, start=None):
+    """A work function that reads its start (calling it where it is a ParentResult)."""
+    got = start() if callable(start) else start
+    return {"key": task.key, "start": None if got is None else got["key"],
+            "lazy": callable(start)}
 
 
 def test_serial_executor_passes_each_task_its_start(hawkmoth):
