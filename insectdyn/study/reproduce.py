@@ -163,7 +163,8 @@ def _compute(model: InsectModel, studies: Sequence[_ModelStudy],
     done = {t: s.results[t.key] for s in studies for t in s.tasks if t.key in s.results}
     starts = {t: p if p in owner else done[p]
               for t in owner if (p := t.parent) is not None and (p in owner or p in done)}
-    todo = _parents_first(sorted(owner, key=_expected_cost, reverse=True), starts)
+    todo = _parents_first(sorted(owner, key=_expected_cost, reverse=True), starts,
+                          continuations_wait=not isinstance(executor, DaskExecutor))
     total = sum(len(s.tasks) for s in studies)
     counts = [(len(s.tasks), len(s.todo)) for s in studies]
     bar = StudyProgress(total, total - len(todo), desc, enabled=progress)
@@ -180,21 +181,24 @@ def _compute(model: InsectModel, studies: Sequence[_ModelStudy],
                      json.dumps({"tasks": n, "reused": n - computed, "computed": computed}))
 
 
-def _parents_first(tasks: list[StudyTask], starts: dict) -> list[StudyTask]:
+def _parents_first(tasks: list[StudyTask], starts: dict,
+                   continuations_wait: bool = True) -> list[StudyTask]:
     """``tasks`` in their order, except that the tasks others start from (the tasks of
-    ``starts``) go first, all of them, each after the task it starts from itself (a ``uvlm``
-    task after the one at the next lower speed, :attr:`StudyTask.continue_from`): their
-    children wait for them, and a parent left late (the hover ``uvlm`` task, sorted last of
-    the UVLM's by speed) kept its child, the longest chain, to the end on one worker while the
-    other had nothing to do (make reproduce, 2 workers: 2-3 minutes of the tail;
-    benchmarks/README.md)."""
+    ``starts``) go first, all of them: their children wait for them, and a parent left late
+    (the hover ``uvlm`` task, sorted last of the UVLM's by speed) kept its child, the longest
+    chain, to the end on one worker while the other had nothing to do (make reproduce, 2
+    workers: 2-3 minutes of the tail; benchmarks/README.md). ``continuations_wait`` (serially):
+    a task that continues from another (:attr:`StudyTask.continue_from`) after that one too; on
+    Dask it reads that one's result when it needs it (:class:`~insectdyn.study.executor.
+    ParentResult`), so the longest, the 4 m/s ``uvlm`` task, starts first."""
     parents = {p for p in starts.values() if isinstance(p, StudyTask)}
     order: list[StudyTask] = []
 
     def place(task: StudyTask) -> None:
         if task in order:
             return
-        if isinstance(parent := starts.get(task), StudyTask):
+        parent = starts.get(task)
+        if isinstance(parent, StudyTask) and (continuations_wait or task.start is not None):
             place(parent)
         order.append(task)
 

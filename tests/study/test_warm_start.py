@@ -186,3 +186,15 @@ def test_a_trim_that_fails_from_its_own_start_continues_from_the_lower_speeds_or
 class _Dict(dict):
     def to_dict(self):
         return dict(self)
+
+
+def test_serially_a_continuation_runs_after_its_parent_on_dask_longest_first():
+    """Serially a task runs after the task it continues from (its result is passed in); on
+    Dask (``continuations_wait=False``) the 4 m/s task, the longest, goes first and reads the
+    lower speed's result when it needs it; a with-body task after its wings' either way."""
+    wings = study_tasks("uvlm", [1.0, 2.0, 4.0])
+    body = study_tasks("uvlm+body", [1.0, 2.0, 4.0])[2]
+    starts = {wings[1]: wings[0], wings[2]: wings[1], body: wings[2]}
+    by_cost = [body, *wings[::-1]]  # the body task first, then 4, 2, 1 m/s
+    assert _parents_first(by_cost, starts) == [*wings, body]
+    assert _parents_first(by_cost, starts, continuations_wait=False) == [*wings[::-1], body]
