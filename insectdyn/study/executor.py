@@ -146,9 +146,8 @@ class DaskExecutor:
         shared = self._scattered(model)
         starts = starts or {}
         priority = {task: len(tasks) - i for i, task in enumerate(tasks)}
-        lazy = {start for task, start in starts.items()
-                if isinstance(start, StudyTask) and task.start is None and task.continue_from}
-        names = {p: f"insectdyn-{p.key}-{uuid.uuid4().hex}" for p in lazy}  # ParentResult
+        names = {p: f"insectdyn-{p.key}-{uuid.uuid4().hex}"  # ParentResult
+                 for task, p in starts.items() if isinstance(p, StudyTask) and task.continues}
         waiting: dict[StudyTask, list[StudyTask]] = {}  # parent -> its children in the batch
         futures: dict = {}
 
@@ -169,7 +168,7 @@ class DaskExecutor:
                 if start not in priority:  # it would wait for ever
                     raise ValueError(f"starts: {task.key} starts from {start.key}, which is "
                                      "not in the batch (give its result instead)")
-                if task.start is None and task.continue_from:  # needed where its trim fails
+                if task.continues:  # its parent's result needed only where its trim fails
                     first.append(submit(task, ParentResult(names[start])))
                 else:
                     waiting.setdefault(start, []).append(task)
@@ -198,11 +197,12 @@ class DaskExecutor:
         that the other workers load it from numba's cache. Both workers of ``make reproduce``
         otherwise compiled the ``uvlm+body`` kernels at the same time (45-50 s each), when the
         first two ``uvlm+body`` tasks started."""
-        if len(self.client.scheduler_info().get("workers", {})) < 2:
+        warmups = kernel_warmups(tasks)
+        if not warmups or len(self.client.scheduler_info().get("workers", {})) < 2:
             return []
         return [self.client.submit(_run_on_worker, shared, task, compile_kernels, pure=False,
                                    priority=top + 1 + i)
-                for i, task in enumerate(reversed(kernel_warmups(tasks)))]
+                for i, task in enumerate(reversed(warmups))]
 
     def _scattered(self, model: InsectModel):
         """The model on every worker, sent once per executor, not per task nor per batch: a

@@ -193,13 +193,15 @@ def _parents_first(tasks: list[StudyTask], starts: dict,
     ParentResult`), so the longest, the 4 m/s ``uvlm`` task, starts first."""
     parents = {p for p in starts.values() if isinstance(p, StudyTask)}
     order: list[StudyTask] = []
+    placed: set[StudyTask] = set()
 
     def place(task: StudyTask) -> None:
-        if task in order:
+        if task in placed:
             return
         parent = starts.get(task)
-        if isinstance(parent, StudyTask) and (continuations_wait or task.start is not None):
+        if isinstance(parent, StudyTask) and (continuations_wait or not task.continues):
             place(parent)
+        placed.add(task)
         order.append(task)
 
     for task in [t for t in tasks if t in parents] + [t for t in tasks if t not in parents]:

@@ -101,10 +101,16 @@ class StudyTask:
         not converge; else None."""
         if self.start is not None:
             return replace(self, aero=self.start, start=None)
-        if self.continue_from:
+        if self.continues:
             return replace(self, speed=self.continue_from[-1],
                            continue_from=self.continue_from[:-1])
         return None
+
+    @property
+    def continues(self) -> bool:
+        """Whether :attr:`parent` is the task this one continues from (needed only where its own
+        periodic trim does not converge), not one whose trim starts it."""
+        return self.start is None and bool(self.continue_from)
 
     def aero_model(self, model: InsectModel) -> str | AeroModel:
         """The aerodynamic model the solvers get: the registered name at the class's defaults,
@@ -221,7 +227,7 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
             elif initial is None and not model_class(task.aero).has_casadi_form:
                 out["averaged_trim"] = _averaged_start(model, speed, aero, n_steps, kin,
                                                        progress)
-        if tr is None and task.start is None and task.continue_from:
+        if tr is None and task.continues:
             tr = _continue(model, task, aero, kin, start, out, progress)
         if tr is None:
             stage = "averaged trim"

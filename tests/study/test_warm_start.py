@@ -119,6 +119,8 @@ def test_uvlm_tasks_continue_in_speed_and_their_body_tasks_follow_the_same_paren
     speeds = [0.0, 1.0, 2.0, 3.0, 4.0]
     wings, bodies = study_tasks("uvlm", speeds), study_tasks("uvlm+body", speeds)
     assert wings[0].continue_from == () and wings[0].parent is None
+    assert not wings[0].continues and all(w.continues for w in wings[1:])
+    assert not any(b.continues for b in bodies)  # they start from their wings' trim
     assert wings[4].continue_from == (0.0, 1.0, 2.0, 3.0)
     assert [w.parent for w in wings[1:]] == wings[:-1]
     assert [b.parent for b in bodies] == wings
@@ -198,3 +200,27 @@ def test_serially_a_continuation_runs_after_its_parent_on_dask_longest_first():
     by_cost = [body, *wings[::-1]]  # the body task first, then 4, 2, 1 m/s
     assert _parents_first(by_cost, starts) == [*wings, body]
     assert _parents_first(by_cost, starts, continuations_wait=False) == [*wings[::-1], body]
+
+
+@pytest.mark.slow
+def test_the_4ms_uvlm_trim_continues_from_the_3ms_orbit_and_converges(hawkmoth):
+    """Default resolution, the study's rule for real (about 4 minutes): at 4 m/s the ``uvlm``
+    periodic solve from its own start stops at a local minimum of its residual; from the 3 m/s
+    task's orbit it converges (measured: 34 evaluations, residual 2.0e-8, f 29.34 Hz,
+    φ̄ −43.35°, ᾱ 61.71°), a periodic orbit to the trim tolerance, and the stability and
+    Floquet analysis follow."""
+    import inspect
+
+    from insectdyn.flight.trim_numeric import trim_numeric
+    from insectdyn.study.tasks import run_task
+
+    tol = inspect.signature(trim_numeric).parameters["tol"].default
+
+    low, high = study_tasks("uvlm", [3.0, 4.0])
+    below = run_task(hawkmoth, low)
+    assert below["trim"]["converged"] and "continued_from" not in below
+    out = run_task(hawkmoth, high, start=below)
+    assert out["continued_from"] == 3.0 and out["own_start_trim"]["local_minimum"]
+    assert out["trim"]["converged"] and out["trim"]["method"] == "periodic"
+    assert out["trim"]["residual"] <= tol
+    assert "stability" in out and "floquet" in out and "error" not in out
