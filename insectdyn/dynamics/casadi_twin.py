@@ -182,11 +182,31 @@ class CasadiTree:
         return self.rnea(q, v, ca.DM.zeros(self.nv))
 
     def base_inertia(self, q):
-        """Composite inertia M_bb of the whole tree in the body frame (6×6)."""
-        zero = ca.DM.zeros(self.nv)
-        cols = [self.rnea(q, zero, ca.DM(np.eye(self.nv)[:, k]), gravity=False)[0:6]
-                for k in range(6)]
-        return ca.horzcat(*cols)
+        """Composite inertia M_bb of the whole tree in the body frame (6×6), the base block of
+        the mass matrix: Σᵢ Xᵢᵀ Iᵢ Xᵢ over the bodies (Featherstone 2008, sec. 6.2, the
+        composite-rigid-body algorithm's root inertia), each body's inertia moved to the body
+        frame by its placement there: mass m, centre of mass c = p + R cᵢ and rotational
+        inertia R Īᵢ Rᵀ about it give [[m 1, −m ĉ], [m ĉ, R Īᵢ Rᵀ − m ĉ ĉ]] about the body
+        origin (linear, angular). It was six RNEA passes with unit base accelerations, the
+        same matrix (to round-off, test) in a graph about six times larger, which the RK4
+        wingbeat map evaluates at every stage."""
+        n = self.njoints
+        in_body: list[_Placement | None] = [None] * n
+        in_body[1] = _Placement(ca.DM.eye(3), ca.DM.zeros(3))  # the body frame itself
+        m_sum, mc_sum, rot_sum = 0.0, ca.DM.zeros(3), ca.DM.zeros(3, 3)
+        for i in range(1, n):
+            if i > 1:
+                in_body[i] = in_body[self.model.parents[i]].compose(self._joint_placement(i, q))
+            P, inertia = in_body[i], self.model.inertias[i]
+            m = inertia.mass
+            c = P.p + P.R @ ca.DM(inertia.lever)
+            c_hat = _skew(c)
+            m_sum += m
+            mc_sum += m * c
+            rot_sum += P.R @ ca.DM(inertia.inertia) @ P.R.T - m * (c_hat @ c_hat)
+        mc_hat = _skew(mc_sum)
+        return ca.vertcat(ca.horzcat(m_sum * ca.DM.eye(3), -mc_hat),
+                          ca.horzcat(mc_hat, rot_sum))
 
     def hybrid(self, q, v, qdd_joints, fext=None, gravity: bool = True):
         """Body acceleration a_b (6) and wing joint torques, as in ``hybrid_dynamics``."""

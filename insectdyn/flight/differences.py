@@ -13,6 +13,13 @@ velocity at that scale — round-off or noise of O(ε/h), a kink, or a wake whos
 the perturbation grows from wingbeat to wingbeat — and the derivative is not to be trusted:
 :class:`DerivativeConvergence` keeps |D(h) − D(2h)| per derivative in the nondimensional units
 of A⁺ (eq. 19) and flags it against ``rtol |D⁺| + atol``.
+
+Why 2h and not the cheaper forward difference (one base run instead of two runs a column): a
+rough term n(x) spoils D(h) by its odd part about x, [n(h) − n(−h)]/2h, while the forward
+difference differs from D(h) by its even part, [n(h) − 2n(0) + n(−h)]/2h, which can vanish
+where the odd part does not; D(2h) carries the odd part at another scale. Tried: the rough test
+load of tests/flight/test_derivative_convergence.py, odd about its hover point, passed the
+forward check unflagged and is flagged by this one.
 """
 
 from __future__ import annotations

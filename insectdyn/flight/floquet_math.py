@@ -270,7 +270,11 @@ def compare_with_averaged(
     else:
         candidates = _nearest_branch(lam_f, lam_a, _check_period(period))
     cost = np.abs(candidates - lam_a[None, :])
-    rows, cols = linear_sum_assignment(cost)
+    # assigned on the distances rounded to 12 digits: a real exponent is equally far from the
+    # two members of a conjugate pair, so two assignments can tie exactly, and unrounded the
+    # last bit chose between them differently in two processes (seen: qs+body at 1 m/s, dof 6,
+    # on a Dask worker and in the client)
+    rows, cols = linear_sum_assignment(np.round(cost, 12))
     pairs = []
     for i, j in zip(rows, cols, strict=True):
         a = complex(lam_a[j])

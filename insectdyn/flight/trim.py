@@ -79,6 +79,6 @@ def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
         progress("trim: quasi-steady start")
         initial = trim_casadi(model, speed, resolve_aero("qs", model), "periodic", kinematics,
                               n_steps, 1e-10, 30)
-    # ``aero`` as given: a registered name lets trim_numeric recognise its latest averaged solve
+    # ``aero`` as given: a registered name lets trim_numeric recognise its recent averaged solves
     return trim_numeric(model, speed, aero, method=method, initial=initial, n_steps=n_steps,
                         progress=progress)

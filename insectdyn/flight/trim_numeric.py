@@ -174,27 +174,32 @@ def _size(r: np.ndarray) -> str:
     return f"{float(np.max(np.abs(r))):.1e}"
 
 
-_LAST_AVERAGED: list = []  # [(model, aero, key, Root)]: the latest solve
+#: The latest averaged solves remembered, newest first: [(model, aero, key, Root)]. More than
+#: one because a study task on Dask that waits for another's result (``executor.ParentResult``)
+#: lets its worker run another task in the same process meanwhile: with the latest solve only,
+#: that task's solve replaced the 4 m/s ``uvlm`` task's, which then solved its averaged trim
+#: again (85 evaluations, about 25 s; make reproduce, 24 Dec 2026).
+RECENT_AVERAGED = 4
+_RECENT: list = []
 
 
 def _averaged_solve(model, aero, aero_model, speed, kin0, p0, n_steps, warmup, tol,
                     max_evaluations, progress, jacobian: np.ndarray | None = None) -> Root:
     """The averaged trim's solve (from ``p0``, with a first ``jacobian`` if given), remembered
-    for the same inputs: the residual is a pure function of them (the wake is reset for every
-    evaluation), so a second solve would repeat the first exactly. ``aero`` as given (a
-    registered name, or the model object)."""
+    for the same inputs (:data:`RECENT_AVERAGED` of them): the residual is a pure function of
+    them (the wake is reset for every evaluation), so a second solve would repeat the first
+    exactly. ``aero`` as given (a registered name, or the model object)."""
     key = (speed, n_steps, warmup, tol, max_evaluations, tuple(p0), kin0.to_dict(),
            None if jacobian is None else jacobian.tobytes())
-    if _LAST_AVERAGED:
-        m, a, k, solved = _LAST_AVERAGED[0]
+    for m, a, k, solved in list(_RECENT):
         if m is model and (a == aero if isinstance(aero, str) else a is aero) and k == key:
-            progress("trim averaged: the latest averaged solve, reused")
+            progress("trim averaged: an earlier averaged solve of the same inputs, reused")
             return solved
     res = _reported(_averaged_residual(model, kin0, aero_model, speed, n_steps, warmup),
                     "averaged", progress)
     solved = broyden_levenberg_marquardt(res, p0, np.array([0.05 * p0[0], 0.1, 0.1]), tol,
                                          max_evaluations, jacobian=jacobian)
-    _LAST_AVERAGED[:] = [(model, aero, key, solved)]
+    _RECENT[:] = [(model, aero, key, solved)] + _RECENT[:RECENT_AVERAGED - 1]
     return solved
 
 
@@ -224,7 +229,7 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
     stop when they stall, :data:`~insectdyn.flight.solvers.STALL_FACTOR`). ``warmup`` (default 1
     for a stateful model, 0 for a stateless one): wingbeats flown before the residual's
     wingbeat. ``progress`` is called after every residual
-    evaluation. The latest averaged solve is remembered (:func:`_averaged_solve`): the averaged
+    evaluation. The recent averaged solves are remembered (:func:`_averaged_solve`): the averaged
     trim asked for after a periodic one with the same inputs (the study's fallback when the
     periodic orbit is not found) costs no simulation."""
     speed = check_speed(speed)

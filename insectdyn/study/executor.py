@@ -31,6 +31,14 @@ the same batch, whose result it then waits for (:attr:`StudyTask.parent`)."""
 
 STAGE_TOPIC = "insectdyn-stage"
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
+WORKER_SATURATION = 1.0
+"""Tasks a worker holds per thread (Dask's ``distributed.scheduler.worker-saturation``, default
+1.1, which rounds up to a second task queued on each single-threaded worker): one, so that every
+task waits on the scheduler and the next free worker takes the highest priority. With Dask's
+default, ``make reproduce`` ran the hover ``uvlm+body`` task (submitted when its parent
+finished) last: it sat queued behind the 4 m/s ``uvlm+body`` task on one worker, about 150 s,
+while the other ran the twenty quasi-steady tasks of lower priority. A task takes seconds to
+minutes, the scheduler's round trip milliseconds, so nothing is gained by queueing on workers."""
 
 
 class SerialExecutor:
@@ -105,7 +113,9 @@ class ParentResult:
 
 class DaskExecutor:
     """Tasks on a Dask cluster: a new ``LocalCluster`` of ``workers`` single-threaded worker
-    processes, or the existing cluster at ``scheduler``."""
+    processes (its scheduler at :data:`WORKER_SATURATION`), or the existing cluster at
+    ``scheduler`` (whose own configuration holds; ``distributed.scheduler.worker-saturation:
+    1.0`` in its Dask configuration keeps the study's order there too)."""
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
         try:
@@ -122,8 +132,13 @@ class DaskExecutor:
                 raise ParameterError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
             self.client.register_plugin(_numba_threads_plugin())
         else:
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                        env=dict(WORKER_ENV), dashboard_address=None)
+            import dask
+
+            # the scheduler runs in this process and reads it when it starts
+            with dask.config.set({"distributed.scheduler.worker-saturation": WORKER_SATURATION}):
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                            processes=True, env=dict(WORKER_ENV),
+                                            dashboard_address=None)
             self.client = Client(self.cluster)
 
     def run(self, model: InsectModel, tasks: Sequence[StudyTask], stage: Stage,

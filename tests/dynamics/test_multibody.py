@@ -84,6 +84,27 @@ def test_casadi_twin_matches_pinocchio(hawkmoth, twin):
         assert np.abs(np.array(tau_tw).ravel() - tau_j).max() <= 1e-10 * np.abs(tau_j).max()
 
 
+def test_casadi_composite_inertia_is_pinocchios_base_block(hawkmoth):
+    """The twin's M_bb by composite inertias (Σ Xᵢᵀ Iᵢ Xᵢ, CasadiTree.base_inertia) against
+    Pinocchio's CRBA and against the twin's own mass matrix (RNEA column by column), an
+    independent algorithm each: measured 6e-18 relative, asserted 1e-13."""
+    import casadi as ca
+
+    model = hawkmoth.pin_model
+    data = model.createData()
+    tree = CasadiTree(model)
+    q_sym = ca.SX.sym("q", model.nq)
+    base = ca.Function("M_bb", [q_sym], [tree.base_inertia(q_sym)])
+    columns = ca.Function("M", [q_sym], [tree.mass_matrix(q_sym)])
+    for q, _, _, _ in random_states(model, 5, seed=11):
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        M_bb = np.array(base(q))
+        scale = np.abs(M[:6, :6]).max()
+        assert np.abs(M_bb - M[:6, :6]).max() <= 1e-13 * scale
+        assert np.abs(M_bb - np.array(columns(q))[:6, :6]).max() <= 1e-13 * scale
+
+
 def test_wrench_vector_checked(hawkmoth):
     model = hawkmoth.pin_model
     with pytest.raises(ParameterError, match="njoints|shape"):

@@ -181,6 +181,20 @@ def test_compare_unequal_sizes_and_zero_eigenvalue():
     json.dumps(cmp.to_dict())
 
 
+def test_pairing_of_a_tie_does_not_depend_on_the_last_bit():
+    """A real exponent is equally far from both members of a conjugate pair, so two
+    assignments tie (qs+body, 1 m/s, dof 6: the exponent 0.311 between -0.010 +- 0.382i);
+    moved off the real axis by +-1e-15 it chose opposite members before the distances were
+    rounded (tried), and now the same one."""
+    averaged = [-0.010 + 0.382j, -0.010 - 0.382j, -1.105]
+    pairings = []
+    for eps in (1e-15, -1e-15):
+        floquet = [-0.386 + 0.574j, -0.386 - 0.574j, 0.311 + eps * 1j]
+        c = compare_with_averaged(floquet, averaged)
+        pairings.append([(p.averaged, round(p.floquet.real, 9)) for p in c.pairs])
+    assert pairings[0] == pairings[1]
+
+
 def test_floquet_modes_json_round_trip():
     F = floquet_from_monodromy(expm(_a0()), 1.0)
     back = FloquetModes.from_dict(json.loads(json.dumps(F.to_dict())))

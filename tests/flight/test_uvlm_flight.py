@@ -95,21 +95,30 @@ def test_numeric_trim_from_a_distant_start_reaches_the_same_root(hawkmoth, qs_tr
     assert np.allclose(list(v0), list(v1), atol=1e-5)
 
 
-def test_averaged_trim_after_a_periodic_one_reuses_its_averaged_solve(hawkmoth, qs_trim):
+def test_averaged_trim_after_a_periodic_one_reuses_its_averaged_solve(hawkmoth, qs_trim,
+                                                                       monkeypatch):
     """The study's fallback (the averaged trim asked for after the periodic one, at 3 and
     4 m/s with the UVLM) used to solve the averaged trim a second time, 250 of the task's 308
-    evaluations at 3 m/s: now the latest averaged solve is reused when the inputs are the
-    same, with no residual evaluation and the same result as a cold solve; other inputs (here
-    the tolerance) solve afresh. QS model through the simulated-wingbeat path."""
+    evaluations at 3 m/s: now a recent averaged solve is reused when the inputs are the
+    same, with no residual evaluation and the same result as a cold solve, also after another
+    solve in between (on Dask a waiting task's worker runs another task in the same process:
+    trim_numeric.RECENT_AVERAGED); other inputs (here the tolerance) solve afresh. QS model
+    through the simulated-wingbeat path."""
+    from insectdyn.flight import trim_numeric as tn_module
+
     kw = {"initial": qs_trim, "warmup": 0, "tol": 1e-9, "n_steps": 40}
     stages = []
+    monkeypatch.setattr(tn_module, "_RECENT", [])  # nothing remembered from other tests
     trim_numeric(hawkmoth, 2.0, "qs", progress=stages.append, **kw)
     assert any(s.startswith("trim averaged evaluation") for s in stages)
     stages.clear()
-    reused = trim_numeric(hawkmoth, 2.0, "qs", method="averaged", progress=stages.append, **kw)
-    assert stages == ["trim averaged: the latest averaged solve, reused"]
-    trim_numeric(hawkmoth, 2.0, "qs", method="averaged", **{**kw, "tol": 1e-8})  # evicts
+    trim_numeric(hawkmoth, 2.0, "qs", method="averaged", progress=stages.append,
+                 **{**kw, "tol": 1e-8})  # other inputs: solved, and remembered beside
+    assert any(s.startswith("trim averaged evaluation") for s in stages)
     stages.clear()
+    reused = trim_numeric(hawkmoth, 2.0, "qs", method="averaged", progress=stages.append, **kw)
+    assert stages == ["trim averaged: an earlier averaged solve of the same inputs, reused"]
+    tn_module._RECENT.clear()  # forgotten: a cold solve
     cold = trim_numeric(hawkmoth, 2.0, "qs", method="averaged", progress=stages.append, **kw)
     assert any(s.startswith("trim averaged evaluation") for s in stages)
     assert reused.to_dict() == cold.to_dict()
@@ -130,7 +139,7 @@ def test_the_fallback_through_trim_reuses_the_averaged_solve(hawkmoth):
                   progress=stages.append)
     assert tr.converged and tr.method == "averaged"
     assert stages == ["trim: quasi-steady start",
-                      "trim averaged: the latest averaged solve, reused"]
+                      "trim averaged: an earlier averaged solve of the same inputs, reused"]
 
 
 def test_an_averaged_trim_starts_from_a_neighbouring_averaged_trim_and_its_jacobian(hawkmoth):

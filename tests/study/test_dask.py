@@ -135,6 +135,39 @@ def _call_start(model, task, progress, start=None):
             "lazy": callable(start)}
 
 
+def test_a_child_submitted_late_runs_before_the_lower_priorities_queued(hawkmoth):
+    """On one worker, a child submitted when its parent finishes runs right after the task
+    the freed worker took meanwhile, before the tasks of lower priority: the workers hold no
+    queue of their own (executor.WORKER_SATURATION). With Dask's default saturation (1.1, a
+    second task held on the worker) it ran one task later (tried), and in make reproduce a
+    long task's neighbour in a worker's queue waited out the whole long task."""
+    pytest.importorskip("distributed")
+    from insectdyn.study.executor import DaskExecutor
+
+    parent, child = StudyTask("qs", 1.0), StudyTask("qs+body", 1.0)
+    low = [StudyTask("qs", s) for s in (2.0, 3.0, 4.0)]
+    executor = DaskExecutor(workers=1)
+    try:
+        saturation = executor.client.run_on_scheduler(
+            lambda dask_scheduler: dask_scheduler.WORKER_SATURATION)
+        got = dict(executor.run(hawkmoth, [parent, child, *low], lambda key, stage: None,
+                                _timed, {child: parent}))
+    finally:
+        executor.close()
+    assert saturation == 1.0
+    order = [t.key for t, _ in sorted(got.items(), key=lambda item: item[1]["t0"])]
+    assert order == ["qs_1.00", "qs_2.00", "qs+body_1.00", "qs_3.00", "qs_4.00"]
+
+
+def _timed(model, task, progress, start=None):
+    """A work function that takes 0.5 s (the parent 0.1 s) and says when it started."""
+    import time
+
+    t0 = time.time()
+    time.sleep(0.1 if task.key == "qs_1.00" else 0.5)
+    return {"key": task.key, "t0": t0}
+
+
 def test_serial_executor_passes_each_task_its_start(hawkmoth):
     """A task that starts from a task of the batch gets that task's result, one that starts
     from a stored result gets it (the Dask executor likewise, in the test above)."""
