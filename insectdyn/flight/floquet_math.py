@@ -252,7 +252,8 @@ def compare_with_averaged(
     """Pair Floquet exponents with averaged-system eigenvalues and report their differences.
 
     The pairing minimises the total distance Σ|λ_F - λ_avg| (Hungarian algorithm,
-    scipy.optimize.linear_sum_assignment); with unequal counts the surplus is reported as
+    scipy.optimize.linear_sum_assignment), ties broken by Σ|λ_F - λ_avg|² and otherwise
+    the same in every process (comment below); with unequal counts the surplus is reported as
     unmatched. Both inputs must be in the same time unit (e.g. exponents_per_period against
     the eigenvalues of A⁺).
 
@@ -270,11 +271,14 @@ def compare_with_averaged(
     else:
         candidates = _nearest_branch(lam_f, lam_a, _check_period(period))
     cost = np.abs(candidates - lam_a[None, :])
-    # assigned on the distances rounded to 12 digits: a real exponent is equally far from the
-    # two members of a conjugate pair, so two assignments can tie exactly, and unrounded the
-    # last bit chose between them differently in two processes (seen: qs+body at 1 m/s, dof 6,
-    # on a Dask worker and in the client)
-    rows, cols = linear_sum_assignment(np.round(cost, 12))
+    # Ties: on the real line two real exponents both above (or below) two real eigenvalues
+    # pair either way at the same total, and of those the order-preserving pairing is the one
+    # meant, which the smaller Σ|λ_F - λ_avg|² picks (weight 1e-6: a tie-break only); a real
+    # exponent is equally far from both members of a conjugate pair, which ties exactly
+    # whatever the weight, and there the cost rounded to 12 digits lets every process decide
+    # the same (unrounded, the last bit chose differently on a Dask worker and in the client:
+    # qs+body at 1 m/s, dof 6)
+    rows, cols = linear_sum_assignment(np.round(cost + 1e-6 * cost**2, 12))
     pairs = []
     for i, j in zip(rows, cols, strict=True):
         a = complex(lam_a[j])

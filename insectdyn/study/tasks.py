@@ -23,7 +23,13 @@ from insectdyn.aero import AeroModel, model_class
 from insectdyn.aero.base import resolve_aero
 from insectdyn.errors import ConvergenceError
 from insectdyn.flight.averaging import tethered_average
-from insectdyn.flight.results import Progress, TrimResult, check_speed, no_progress
+from insectdyn.flight.results import (
+    Progress,
+    TrimResult,
+    check_speed,
+    no_progress,
+    with_trim,
+)
 from insectdyn.flight.stability import floquet, stability
 from insectdyn.flight.trim import trim
 from insectdyn.kinematics.presets import kinematics_preset
@@ -154,9 +160,11 @@ def continuation_speeds(aero: str, speed: float, speeds: Sequence[float]) -> tup
     from (:attr:`StudyTask.continue_from`): for a model trimmed by simulation that starts from
     its own kinematics (``uvlm``), whose periodic trim, where it does not converge from the
     quasi-steady and averaged start, starts again from the periodic orbit at the next lower
-    speed (:func:`run_task`). At 4 m/s with the default inputs the ``uvlm`` solve from its own
-    start stops at a local minimum of the residual (‖r‖∞ 1.6e-3), from the 3 m/s orbit it
-    converges in 34 evaluations. A with-body model that starts from its wings' trim at its own
+    speed (:func:`run_task`), at its own speed's kinematics (:func:`continuation_start`). At
+    4 m/s with the default inputs the ``uvlm`` solve stops at a local minimum of the residual
+    from either start (‖r‖∞ 1.6e-3 from its own, 1.7e-3 from the 3 m/s orbit); from hover the
+    orbit continued to 1 and 2 m/s is the one each finds from its own start (docs/validation.md,
+    "One periodic orbit"). A with-body model that starts from its wings' trim at its own
     speed (:func:`start_model`) gets its wings' speeds (those of its parent task); a model with
     a CasADi form none (its trims converge)."""
     if model_class(start_model(aero) or aero).has_casadi_form:
@@ -259,7 +267,8 @@ def _continue(model: InsectModel, task: StudyTask, aero: str | AeroModel,
               kin: WingKinematics | None, start: Start, out: dict[str, Any],
               progress: Progress) -> TrimResult | None:
     """The periodic trim of a task whose own start did not converge, started again from the
-    periodic orbit at the next lower speed (:attr:`StudyTask.continue_from`): ``start``, that
+    periodic orbit at the next lower speed (:attr:`StudyTask.continue_from`), in this task's
+    kinematics (:func:`continuation_start`): ``start``, that
     task's result, or a callable that returns it (on Dask, where the task did not wait for it),
     computed here (:func:`run_task`) where not given: the same numbers. When
     it converges, it is the task's trim and the own start's solve stays in the result as
@@ -279,7 +288,8 @@ def _continue(model: InsectModel, task: StudyTask, aero: str | AeroModel,
     progress(f"trim periodic: from the {parent.speed:g} m/s orbit")
     try:
         tr = trim(model, task.speed, aero=aero, n_steps=task.n_steps, progress=progress,
-                  initial=TrimResult.from_dict(orbit))
+                  initial=continuation_start(model, TrimResult.from_dict(orbit), task.speed,
+                                             kin))
     except _FAILED as exc:
         out["continuation_failed"] = {**no_trim(), "error": _why(exc)}
         return None
@@ -291,6 +301,21 @@ def _continue(model: InsectModel, task: StudyTask, aero: str | AeroModel,
     out["trim"], out["continued_from"] = tr.to_dict(), parent.speed
     out["averaged_trim"] = _averaged_start(model, task.speed, aero, task.n_steps, kin, progress)
     return tr
+
+
+def continuation_start(model: InsectModel, orbit: TrimResult, speed: float,
+                       kin: WingKinematics | None = None) -> TrimResult:
+    """The periodic ``orbit`` of another speed as the start of the trim at ``speed``: its
+    unknowns (f, φ̄, ᾱ and the body state) and Jacobian, in the kinematics of ``speed``
+    (``kin``, or the default preset's at that speed) with the orbit's f, φ̄, ᾱ. A trim takes
+    the shape of its kinematics (stroke-plane and body angle, amplitudes) from its ``initial``,
+    so the orbit as it was would trim the other speed's kinematics: until version 0.2.1 the
+    4 m/s ``uvlm`` trim "continued from the 3 m/s orbit" converged that way, at the 3 m/s
+    stroke plane (45° instead of 50°), body angle (20° instead of 15°) and amplitudes; at
+    the 4 m/s kinematics it stops at a local minimum of the residual (‖r‖∞ 1.7e-3) as its own
+    start does."""
+    target = kin if kin is not None else kinematics_preset(speed, model.geometry.planform.r2)
+    return replace(orbit, kinematics=with_trim(target, orbit.parameters))
 
 
 def _parent_trims(model: InsectModel, parent: StudyTask, kin: WingKinematics | None,

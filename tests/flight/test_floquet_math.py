@@ -185,7 +185,7 @@ def test_pairing_of_a_tie_does_not_depend_on_the_last_bit():
     """A real exponent is equally far from both members of a conjugate pair, so two
     assignments tie (qs+body, 1 m/s, dof 6: the exponent 0.311 between -0.010 +- 0.382i);
     moved off the real axis by +-1e-15 it chose opposite members before the distances were
-    rounded (tried), and now the same one."""
+    rounded (tried), and now the same one. Likewise on the real line."""
     averaged = [-0.010 + 0.382j, -0.010 - 0.382j, -1.105]
     pairings = []
     for eps in (1e-15, -1e-15):
@@ -193,6 +193,10 @@ def test_pairing_of_a_tie_does_not_depend_on_the_last_bit():
         c = compare_with_averaged(floquet, averaged)
         pairings.append([(p.averaged, round(p.floquet.real, 9)) for p in c.pairs])
     assert pairings[0] == pairings[1]
+    # two real exponents above two real eigenvalues pair either way at the same total
+    # distance (uvlm in hover): the order-preserving pairing, by the squared distances
+    c = compare_with_averaged([-0.9932, -0.1138], [-4.5915, -1.4915])
+    assert [(p.averaged, p.floquet) for p in c.pairs] == [(-1.4915, -0.1138), (-4.5915, -0.9932)]
 
 
 def test_floquet_modes_json_round_trip():

@@ -8,7 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from insectdyn.flight.results import TrimResult, with_trim
 from insectdyn.flight.trim import trim
+from insectdyn.kinematics.presets import kinematics_preset
 from insectdyn.study.reproduce import _parents_first, study_tasks
 from insectdyn.study.tasks import StudyTask, _start_trim, start_model
 
@@ -172,6 +174,12 @@ def test_a_trim_that_fails_from_its_own_start_continues_from_the_lower_speeds_or
     assert [(s, m, i is None) for s, m, i in calls][:2] == [(4.0, "periodic", True),
                                                             (4.0, "periodic", False)]
     assert calls[1][2].unknowns == [3.0] * 7  # from the 3 m/s orbit
+    # ... at the 4 m/s kinematics (stroke plane, body angle, amplitudes), with the orbit's
+    # f, φ̄, ᾱ: the orbit's own kinematics would trim the 3 m/s wing motion (version 0.2.0)
+    r2 = hawkmoth.geometry.planform.r2
+    expected = with_trim(kinematics_preset(4.0, r2), TrimResult.from_dict(orbit).parameters)
+    assert calls[1][2].kinematics.to_dict() == expected.to_dict()
+    assert expected.stroke_plane_deg != kinematics_preset(3.0, r2).stroke_plane_deg
     if converges:
         assert out["trim"]["converged"] and out["continued_from"] == 3.0
         assert "error" not in out and "periodic_trim_failed" not in out
@@ -203,24 +211,23 @@ def test_serially_a_continuation_runs_after_its_parent_on_dask_longest_first():
 
 
 @pytest.mark.slow
-def test_the_4ms_uvlm_trim_continues_from_the_3ms_orbit_and_converges(hawkmoth):
+def test_the_4ms_uvlm_trim_finds_no_root_from_its_own_start_nor_from_the_3ms_orbit(hawkmoth):
     """Default resolution, the study's rule for real (about 4 minutes): at 4 m/s the ``uvlm``
-    periodic solve from its own start stops at a local minimum of its residual; from the 3 m/s
-    task's orbit it converges (measured: 34 evaluations, residual 2.0e-8, f 29.34 Hz,
-    φ̄ −43.35°, ᾱ 61.71°), a periodic orbit to the trim tolerance, and the stability and
-    Floquet analysis follow."""
-    import inspect
-
-    from insectdyn.flight.trim_numeric import trim_numeric
+    periodic solve from its own start stops at a local minimum of its residual, and so does
+    the continuation from the 3 m/s task's orbit at the 4 m/s kinematics (measured: ‖r‖∞
+    1.68e-3 after 77 evaluations; at the 3 m/s kinematics, the eleventh session's error, it
+    converged): no root near either start with the default inputs, so the task records both
+    attempts and falls back to its averaged trim, which does not converge either (0.13)."""
     from insectdyn.study.tasks import run_task
-
-    tol = inspect.signature(trim_numeric).parameters["tol"].default
 
     low, high = study_tasks("uvlm", [3.0, 4.0])
     below = run_task(hawkmoth, low)
     assert below["trim"]["converged"] and "continued_from" not in below
     out = run_task(hawkmoth, high, start=below)
-    assert out["continued_from"] == 3.0 and out["own_start_trim"]["local_minimum"]
-    assert out["trim"]["converged"] and out["trim"]["method"] == "periodic"
-    assert out["trim"]["residual"] <= tol
-    assert "stability" in out and "floquet" in out and "error" not in out
+    assert out["periodic_trim_failed"]["local_minimum"]
+    failed = out["continuation_failed"]
+    assert failed["local_minimum"] and not failed["converged"]
+    assert failed["kinematics"]["stroke_plane_deg"] == out["trim"]["kinematics"][
+        "stroke_plane_deg"] != below["trim"]["kinematics"]["stroke_plane_deg"]
+    assert out["trim"]["method"] == "averaged" and not out["trim"]["converged"]
+    assert "averaged trim neither" in out["error"] and "stability" not in out
