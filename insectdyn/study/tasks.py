@@ -239,7 +239,9 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
             tr = _continue(model, task, aero, kin, start, out, progress)
         if tr is None:
             stage = "averaged trim"
-            initial = _start_trim(start, "averaged")
+            # from the parent's averaged trim where the parent is the start model at this speed;
+            # a continuation's parent (another speed, on Dask a ParentResult) starts nothing here
+            initial = _start_trim(start, "averaged") if task.start is not None else None
             tr = trim(model, speed, aero=aero, method="averaged", n_steps=n_steps,
                       kinematics=kin if initial is None else None, progress=progress,
                       initial=initial)

@@ -159,7 +159,8 @@ def test_a_trim_that_fails_from_its_own_start_continues_from_the_lower_speeds_or
     the periodic trim does not converge, so the task starts it again from the orbit of its
     parent's result; converged, that is the task's trim (no error, the own start's solve kept
     as ``own_start_trim``, the table's note says so); not converged, the task goes on to its
-    averaged fallback as before, with the attempt kept."""
+    averaged fallback as before, from its own start, with the attempt kept. The parent's
+    result is given as Dask gives it, a callable."""
     from insectdyn.study import tasks as tasks_mod
     from insectdyn.study.marks import task_status
 
@@ -170,7 +171,8 @@ def test_a_trim_that_fails_from_its_own_start_continues_from_the_lower_speeds_or
     task = study_tasks("uvlm", [3.0, 4.0])[1]
     orbit = {**fake(hawkmoth, 3.0, initial=object()).to_dict(), "converged": True}
     calls.clear()
-    out = tasks_mod.run_task(hawkmoth, task, start={"trim": orbit})
+    # on Dask the parent's result comes as a callable (executor.ParentResult)
+    out = tasks_mod.run_task(hawkmoth, task, start=lambda: {"trim": orbit})
     assert [(s, m, i is None) for s, m, i in calls][:2] == [(4.0, "periodic", True),
                                                             (4.0, "periodic", False)]
     assert calls[1][2].unknowns == [3.0] * 7  # from the 3 m/s orbit
@@ -190,7 +192,9 @@ def test_a_trim_that_fails_from_its_own_start_continues_from_the_lower_speeds_or
     else:
         assert out["continuation_failed"]["residual"] == 0.13
         assert out["periodic_trim_failed"]["residual"] == 0.13 and "error" in out
-        assert calls[-1][1] == "averaged"
+        # the averaged fallback from the task's own start, not from the 3 m/s result (it
+        # crashed on Dask, where that is a callable, in the first study that got here)
+        assert calls[-1][1] == "averaged" and calls[-1][2] is None
 
 
 class _Dict(dict):
