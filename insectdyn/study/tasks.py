@@ -294,9 +294,11 @@ def _continue(model: InsectModel, task: StudyTask, aero: str | AeroModel,
                                              kin))
     except _FAILED as exc:
         out["continuation_failed"] = {**no_trim(), "error": _why(exc)}
+        out["error"] += f"; from the {parent.speed:g} m/s orbit it failed ({_why(exc)})"
         return None
     if not tr.converged:
         out["continuation_failed"] = tr.to_dict()
+        out["error"] += f"; from the {parent.speed:g} m/s orbit neither ({tr.failure})"
         return None
     out["own_start_trim"] = out.pop("periodic_trim_failed")
     out.pop("error")

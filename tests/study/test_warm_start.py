@@ -191,7 +191,9 @@ def test_a_trim_that_fails_from_its_own_start_continues_from_the_lower_speeds_or
                                "residual 1.3e-01)")
     else:
         assert out["continuation_failed"]["residual"] == 0.13
-        assert out["periodic_trim_failed"]["residual"] == 0.13 and "error" in out
+        assert out["periodic_trim_failed"]["residual"] == 0.13
+        assert out["error"].startswith("periodic trim did not converge (residual 0.13")
+        assert "; from the 3 m/s orbit neither (residual 0.13" in out["error"]
         # the averaged fallback from the task's own start, not from the 3 m/s result (it
         # crashed on Dask, where that is a callable, in the first study that got here)
         assert calls[-1][1] == "averaged" and calls[-1][2] is None
