@@ -313,7 +313,7 @@ def continuation_start(model: InsectModel, orbit: TrimResult, speed: float,
     unknowns (f, φ̄, ᾱ and the body state) and Jacobian, in the kinematics of ``speed``
     (``kin``, or the default preset's at that speed) with the orbit's f, φ̄, ᾱ. A trim takes
     the shape of its kinematics (stroke-plane and body angle, amplitudes) from its ``initial``,
-    so the orbit as it was would trim the other speed's kinematics: until version 0.2.1 the
+    so the orbit as it was would trim the other speed's kinematics: in version 0.2.0 the
     4 m/s ``uvlm`` trim "continued from the 3 m/s orbit" converged that way, at the 3 m/s
     stroke plane (45° instead of 50°), body angle (20° instead of 15°) and amplitudes; at
     the 4 m/s kinematics it stops at a local minimum of the residual (‖r‖∞ 1.7e-3) as its own
