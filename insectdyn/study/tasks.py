@@ -162,9 +162,9 @@ def continuation_speeds(aero: str, speed: float, speeds: Sequence[float]) -> tup
     quasi-steady and averaged start, starts again from the periodic orbit at the next lower
     speed (:func:`run_task`), at its own speed's kinematics (:func:`continuation_start`). At
     4 m/s with the default inputs the ``uvlm`` solve stops at a local minimum of the residual
-    from either start (‖r‖∞ 1.6e-3 from its own, 1.7e-3 from the 3 m/s orbit); from hover the
-    orbit continued to 1 and 2 m/s is the one each finds from its own start (docs/validation.md,
-    "One periodic orbit"). A with-body model that starts from its wings' trim at its own
+    from either start (‖r‖∞ 1.6e-3 from its own, 1.7e-3 from the 3 m/s orbit): the orbit
+    branch through 0-3 m/s folds at about 3.4 m/s (docs/validation.md, "One branch, folding
+    at 3.4 m/s"). A with-body model that starts from its wings' trim at its own
     speed (:func:`start_model`) gets its wings' speeds (those of its parent task); a model with
     a CasADi form none (its trims converge)."""
     if model_class(start_model(aero) or aero).has_casadi_form:
