@@ -21,6 +21,8 @@ This module is the front door: a model with a CasADi form (``has_casadi_form``) 
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from insectdyn.aero.base import AeroModel, resolve_aero
 from insectdyn.errors import ParameterError
 from insectdyn.flight.casadi_trim import trim_casadi
@@ -31,12 +33,14 @@ from insectdyn.flight.results import (
     check_method,
     check_speed,
     no_progress,
+    with_trim,
 )
 from insectdyn.flight.trim_numeric import trim_numeric
+from insectdyn.kinematics.presets import kinematics_preset
 from insectdyn.kinematics.wing import WingKinematics
 from insectdyn.model.urdf import InsectModel
 
-__all__ = ["METHODS", "TrimResult", "check_speed", "trim"]
+__all__ = ["METHODS", "TrimResult", "check_speed", "continuation_start", "trim"]
 
 
 def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
@@ -82,3 +86,21 @@ def trim(model: InsectModel, speed: float, aero: str | AeroModel = "qs",
     # ``aero`` as given: a registered name lets trim_numeric recognise its recent averaged solves
     return trim_numeric(model, speed, aero, method=method, initial=initial, n_steps=n_steps,
                         progress=progress)
+
+
+def continuation_start(model: InsectModel, orbit: TrimResult, speed: float,
+                       kinematics: WingKinematics | None = None) -> TrimResult:
+    """A trim by simulation at another speed (``orbit``) as the ``initial`` of the trim at
+    ``speed``: its unknowns (f, φ̄, ᾱ and the body state) and Jacobian, in the kinematics of
+    ``speed`` (``kinematics``, default the preset at ``speed``) with the orbit's f, φ̄, ᾱ.
+    A trim takes the shape of its wing motion (stroke-plane and body angle, amplitudes) from
+    its ``initial``, so the orbit as it was would trim the other speed's motion, which
+    :func:`~insectdyn.flight.trim_numeric.trim_numeric` refuses: in version 0.2.0 the study's
+    4 m/s ``uvlm`` trim "continued from the 3 m/s orbit" converged that way, at the 3 m/s
+    stroke plane (45° instead of 50°), body angle (20° instead of 15°) and amplitudes; at the
+    4 m/s kinematics it stops at a local minimum of the residual (‖r‖∞ 1.7e-3) as its own
+    start does."""
+    speed = check_speed(speed)
+    target = kinematics if kinematics is not None else kinematics_preset(
+        speed, model.geometry.planform.r2)
+    return replace(orbit, speed=speed, kinematics=with_trim(target, orbit.parameters))

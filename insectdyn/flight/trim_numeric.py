@@ -242,6 +242,11 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
     if not (isinstance(max_evaluations, int) and 1 <= max_evaluations <= 10000):
         raise ParameterError(f"max_evaluations: {max_evaluations!r} out of allowed range "
                              "[1, 10000]")
+    if initial is not None and not math.isclose(initial.speed, speed, abs_tol=1e-12):
+        # its kinematics are that speed's (insectdyn.flight.trim.continuation_start)
+        raise ParameterError(
+            f"initial: a trim at {initial.speed:g} m/s for the trim at {speed:g} m/s; its wing "
+            f"motion is that speed's: start from continuation_start(model, initial, {speed:g})")
     initial = initial or trim_casadi(model, speed, resolve_aero("qs", model), "periodic", None,
                                      n_steps, 1e-10, 30)
     kin0 = initial.kinematics

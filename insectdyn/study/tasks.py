@@ -23,15 +23,9 @@ from insectdyn.aero import AeroModel, model_class
 from insectdyn.aero.base import resolve_aero
 from insectdyn.errors import ConvergenceError
 from insectdyn.flight.averaging import tethered_average
-from insectdyn.flight.results import (
-    Progress,
-    TrimResult,
-    check_speed,
-    no_progress,
-    with_trim,
-)
+from insectdyn.flight.results import Progress, TrimResult, check_speed, no_progress
 from insectdyn.flight.stability import floquet, stability
-from insectdyn.flight.trim import trim
+from insectdyn.flight.trim import continuation_start, trim
 from insectdyn.kinematics.presets import kinematics_preset
 from insectdyn.kinematics.wing import WingKinematics
 from insectdyn.model.urdf import InsectModel
@@ -160,7 +154,8 @@ def continuation_speeds(aero: str, speed: float, speeds: Sequence[float]) -> tup
     from (:attr:`StudyTask.continue_from`): for a model trimmed by simulation that starts from
     its own kinematics (``uvlm``), whose periodic trim, where it does not converge from the
     quasi-steady and averaged start, starts again from the periodic orbit at the next lower
-    speed (:func:`run_task`), at its own speed's kinematics (:func:`continuation_start`). At
+    speed (:func:`run_task`), at its own speed's kinematics
+    (:func:`~insectdyn.flight.trim.continuation_start`). At
     4 m/s with the default inputs the ``uvlm`` solve stops at a local minimum of the residual
     from either start (‖r‖∞ 1.6e-3 from its own, 1.7e-3 from the 3 m/s orbit): the orbit
     branch through 0-3 m/s folds at about 3.4 m/s (docs/validation.md, "One branch, folding
@@ -270,7 +265,7 @@ def _continue(model: InsectModel, task: StudyTask, aero: str | AeroModel,
               progress: Progress) -> TrimResult | None:
     """The periodic trim of a task whose own start did not converge, started again from the
     periodic orbit at the next lower speed (:attr:`StudyTask.continue_from`), in this task's
-    kinematics (:func:`continuation_start`): ``start``, that
+    kinematics (:func:`~insectdyn.flight.trim.continuation_start`): ``start``, that
     task's result, or a callable that returns it (on Dask, where the task did not wait for it),
     computed here (:func:`run_task`) where not given: the same numbers. When
     it converges, it is the task's trim and the own start's solve stays in the result as
@@ -305,21 +300,6 @@ def _continue(model: InsectModel, task: StudyTask, aero: str | AeroModel,
     out["trim"], out["continued_from"] = tr.to_dict(), parent.speed
     out["averaged_trim"] = _averaged_start(model, task.speed, aero, task.n_steps, kin, progress)
     return tr
-
-
-def continuation_start(model: InsectModel, orbit: TrimResult, speed: float,
-                       kin: WingKinematics | None = None) -> TrimResult:
-    """The periodic ``orbit`` of another speed as the start of the trim at ``speed``: its
-    unknowns (f, φ̄, ᾱ and the body state) and Jacobian, in the kinematics of ``speed``
-    (``kin``, or the default preset's at that speed) with the orbit's f, φ̄, ᾱ. A trim takes
-    the shape of its kinematics (stroke-plane and body angle, amplitudes) from its ``initial``,
-    so the orbit as it was would trim the other speed's kinematics: in version 0.2.0 the
-    4 m/s ``uvlm`` trim "continued from the 3 m/s orbit" converged that way, at the 3 m/s
-    stroke plane (45° instead of 50°), body angle (20° instead of 15°) and amplitudes; at
-    the 4 m/s kinematics it stops at a local minimum of the residual (‖r‖∞ 1.7e-3) as its own
-    start does."""
-    target = kin if kin is not None else kinematics_preset(speed, model.geometry.planform.r2)
-    return replace(orbit, kinematics=with_trim(target, orbit.parameters))
 
 
 def _parent_trims(model: InsectModel, parent: StudyTask, kin: WingKinematics | None,

@@ -68,6 +68,27 @@ def test_half_model_takes_a_runaway_flight_for_a_rejected_step(hawkmoth):
         aero._check_plane(np.r_[0.1, 1e-6, 0.0, 0.0, 0.0, 0.0, 1.0])
 
 
+def test_a_trim_of_another_speed_starts_a_trim_only_in_this_speeds_kinematics(hawkmoth,
+                                                                              qs_trim):
+    """A trim at 2 m/s as the ``initial`` of the trim at 3 m/s would fly the 2 m/s wing motion
+    (the study's 4 m/s trim did, version 0.2.0): refused, naming the field and the remedy,
+    before any simulation; ``continuation_start`` gives the start in the 3 m/s kinematics with
+    the 2 m/s unknowns."""
+    from insectdyn.flight.results import with_trim
+    from insectdyn.flight.trim import continuation_start
+    from insectdyn.kinematics.presets import kinematics_preset
+
+    with pytest.raises(ParameterError, match=r"initial: a trim at 2 m/s for the trim at 3 m/s"
+                                             r".*continuation_start"):
+        trim_numeric(hawkmoth, 3.0, "qs", initial=qs_trim)
+    start = continuation_start(hawkmoth, qs_trim, 3.0)
+    expected = with_trim(kinematics_preset(3.0, hawkmoth.geometry.planform.r2),
+                         qs_trim.parameters)
+    assert start.speed == 3.0 and start.kinematics.to_dict() == expected.to_dict()
+    assert start.kinematics.stroke_plane_deg != qs_trim.kinematics.stroke_plane_deg
+    assert start.unknowns == qs_trim.unknowns and start.jacobian == qs_trim.jacobian
+
+
 def test_numeric_trim_reproduces_casadi_trim(hawkmoth, qs_trim):
     """Independent solver: the simulated-wingbeat Newton on the QS model lands on the CasADi
     root (same equations, different integrator and derivatives)."""
