@@ -974,7 +974,7 @@ class BodyCoupling:
         self.clipped = [clip[o:o + s.n] for s, o in
                         zip(surfaces, np.cumsum([0] + [s.n for s in surfaces]), strict=False)]
         a_wb, u_src_b, vd = pk.normal_velocity_coupling(
-            np.ascontiguousarray(xb), np.ascontiguousarray(nb), sigma, *body._geo)
+            np.ascontiguousarray(xb), np.ascontiguousarray(nb), sigma, *body._geo, body._mom)
         b_w = b_w - np.einsum("ik,ik->i", u_src_b, nb)
         tic = self._tick("body-on-wing", tic)
         # wings' bound rings (and images) and wakes on the body collocation points; in the

@@ -92,6 +92,7 @@ class PanelBody:
         c = np.ascontiguousarray
         self._geo = (c(mesh.corners), c(mesh.n_corners.astype(np.int64)), c(mesh.normals),
                      c(mesh.centroids), c(mesh.areas), c(mesh.diameters))
+        self._mom = pk.second_moments(*self._geo[:2], self._geo[3])  # velocities' expansion
         S, D = pk.potential_matrices(c(mesh.centroids), *self._geo, True)
         self._S = S
         self._D = D
@@ -257,10 +258,10 @@ class PanelBody:
         of their velocity)."""
         pts, (sigma, mu) = _points(points), self._strengths(sigma, mu)
         if theta is None:
-            return pk.induced_velocity(pts, sigma, mu, *self._geo)
+            return pk.induced_velocity(pts, sigma, mu, *self._geo, self._mom)
         order, starts, C, rad, p_starts, p_C, p_rad = self._clusters
-        return pk.induced_velocity_clustered(pts, sigma, mu, *self._geo, order, starts, C,
-                                             (rad / theta) ** 2, p_starts, p_C,
+        return pk.induced_velocity_clustered(pts, sigma, mu, *self._geo, self._mom, order,
+                                             starts, C, (rad / theta) ** 2, p_starts, p_C,
                                              (p_rad / theta) ** 2)
 
     def induced_potential(self, points, sigma, mu) -> np.ndarray:
@@ -272,7 +273,7 @@ class PanelBody:
         ``(m, n)`` and velocity ``(VS, VD)`` each ``(m, n, 3)``, for a joint linear system."""
         pts = _points(points)
         S, D = pk.potential_matrices(pts, *self._geo, False)
-        VS, VD = pk.velocity_matrices(pts, *self._geo)
+        VS, VD = pk.velocity_matrices(pts, *self._geo, self._mom)
         return S, D, VS, VD
 
 

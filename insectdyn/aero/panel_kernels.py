@@ -20,7 +20,14 @@ in-plane outward edge normal ν_k = t_k × n, h = n·(P - q), r_k = |P - q_k| (K
   point-panel pair and shared by all terms.
 
 Beyond ``FAR_FIELD`` panel diameters the panel is a point source ``-A/(4π d)`` or point doublet
-``-A n·d/(4π d³)`` at its area centroid (``d = P - c``), with the matching velocities.
+``-A n·d/(4π d³)`` at its area centroid (``d = P - c``), with the matching velocities.  The
+velocities (not the potentials, whose matrices the body's own system is built of) use, between
+``NEAR_FIELD`` and ``FAR_FIELD`` diameters, the expansion to second order instead of the exact
+panel (:func:`_second_order`): the area centroid makes the first moment vanish, so the next
+term is the panel's second area moment M (:func:`second_moments`); its error at 4 diameters,
+1.6e-3 of the panel's velocity, is below the point singularity's 7.4e-3 just beyond 8 (both
+the hawkmoth body's worst over panels and directions, tested), and a point-panel pair costs a
+tenth of the exact one (the body's velocity at the hover wake's vertices: 1.9x faster).
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ import numpy as np
 from numba import njit, prange
 
 FAR_FIELD = 8.0  # panel diameters beyond which the point-singularity expansion is used
+NEAR_FIELD = 4.0  # panel diameters beyond which a velocity is the second-order expansion
 _FOUR_PI = 4.0 * np.pi
 _TINY = 1e-300
 
@@ -112,11 +120,12 @@ def panel_potential_exact(p, cor, nc, n, cen):
 
 
 @njit(cache=True, inline="always")
-def panel_velocity(p, cor, nc, n, cen, area, diam, out_s, out_d):
-    """Velocities at p of a unit source (into out_s) and unit doublet (into out_d) panel.
-    Inlined into its loops, where a call had built array views of the panel's corners and
-    normal for every pair (the body-on-wing kernel 1.6x faster, the same numbers); the
-    exact panel stays a call (inlined too, it added ~15 s of compilation for few pairs)."""
+def panel_velocity(p, cor, nc, n, cen, area, diam, mom, out_s, out_d):
+    """Velocities at p of a unit source (into out_s) and unit doublet (into out_d) panel
+    (``mom``: its :func:`second_moments` row). Inlined into its loops, where a call had built
+    array views of the panel's corners and normal for every pair (the body-on-wing kernel
+    1.6x faster, the same numbers); the exact panel stays a call (inlined too, it added
+    ~15 s of compilation for few pairs)."""
     dx, dy, dz = p[0] - cen[0], p[1] - cen[1], p[2] - cen[2]
     d = np.sqrt(dx * dx + dy * dy + dz * dz)
     if d > FAR_FIELD * diam:
@@ -128,7 +137,70 @@ def panel_velocity(p, cor, nc, n, cen, area, diam, out_s, out_d):
         out_d[1] = -f * (n[1] - nd * dy)
         out_d[2] = -f * (n[2] - nd * dz)
         return
+    if d > NEAR_FIELD * diam:
+        (out_s[0], out_s[1], out_s[2], out_d[0], out_d[1],
+         out_d[2]) = _second_order(dx, dy, dz, n[0], n[1], n[2], area, mom)
+        return
     panel_velocity_exact(p, cor, nc, n, out_s, out_d)
+
+
+def second_moments(cor: np.ndarray, nc: np.ndarray, cen: np.ndarray) -> np.ndarray:
+    """Second area moments ``∫ s sᵀ dS`` of flat panels about their area centroids, ``(n, 6)``
+    as (xx, yy, zz, xy, xz, yz): the sum over the triangles (0,1,2) and (0,2,3) of
+    ``A/12 (Σ v_k v_kᵀ + (Σ v_k)(Σ v_k)ᵀ)`` (v_k a triangle's corners relative to the
+    centroid; exact for a triangle)."""
+    out = np.zeros((len(cor), 6))
+    tris = [(0, 1, 2, nc >= 3), (0, 2, 3, nc == 4)]
+    for a, b, c, use in tris:
+        v = cor[:, [a, b, c]] - cen[:, None, :]  # (n, 3, 3): corners x coordinates
+        area = 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+        tot = v.sum(axis=1)
+        M = (area * use)[:, None, None] / 12.0 * (np.einsum("nki,nkj->nij", v, v)
+                                                  + np.einsum("ni,nj->nij", tot, tot))
+        out += np.stack([M[:, 0, 0], M[:, 1, 1], M[:, 2, 2], M[:, 0, 1], M[:, 0, 2],
+                         M[:, 1, 2]], axis=1)
+    return out
+
+
+@njit(cache=True, inline="always")
+def _second_order(dx, dy, dz, nx, ny, nz, area, m):
+    """Velocities of a unit source and a unit doublet panel at offset d = P - c from its area
+    centroid to second order: with T = 1/|d| and M the second moment ``m`` (xx, yy, zz, xy,
+    xz, yz), ∫ dS/|P - Q| = A T + ½ M_ij ∂_i∂_j T, so that the source velocity is
+    -(1/4π) ∇(A T + ½ M:∇∇T) and the doublet's (1/4π) ∇ n·∇(A T + ½ M:∇∇T) (the
+    module's conventions), the third and fourth derivatives of T written out::
+
+        u_σ 4π = A d/r³ + 15/2 a d/r⁷ - 3/2 c d/r⁵ - 3 M d/r⁵
+        u_μ 4π = (3A b/r⁵ + 105/2 a b/r⁹ - 15/2 (c b + 2 e)/r⁷) d
+                 - (A/r³ + 15/2 a/r⁷ - 3/2 c/r⁵) n - 15 b/r⁷ M d + 3/r⁵ M n
+
+    with a = dᵀM d, b = n·d, c = tr M, e = nᵀM d (M n = 0 for a flat panel; kept)."""
+    r2 = dx * dx + dy * dy + dz * dz
+    ir2 = 1.0 / r2
+    ir3 = ir2 / np.sqrt(r2)
+    ir5 = ir3 * ir2
+    ir7 = ir5 * ir2
+    ir9 = ir7 * ir2
+    mxx, myy, mzz, mxy, mxz, myz = m[0], m[1], m[2], m[3], m[4], m[5]
+    mdx = mxx * dx + mxy * dy + mxz * dz
+    mdy = mxy * dx + myy * dy + myz * dz
+    mdz = mxz * dx + myz * dy + mzz * dz
+    mnx = mxx * nx + mxy * ny + mxz * nz
+    mny = mxy * nx + myy * ny + myz * nz
+    mnz = mxz * nx + myz * ny + mzz * nz
+    a = dx * mdx + dy * mdy + dz * mdz
+    b = nx * dx + ny * dy + nz * dz
+    c = mxx + myy + mzz
+    e = mnx * dx + mny * dy + mnz * dz
+    ks = area * ir3 + 7.5 * a * ir7 - 1.5 * c * ir5
+    kd = 3.0 * area * b * ir5 + 52.5 * a * b * ir9 - 7.5 * (c * b + 2.0 * e) * ir7
+    km = -15.0 * b * ir7
+    kn = 3.0 * ir5
+    return ((ks * dx - 3.0 * mdx * ir5) / _FOUR_PI, (ks * dy - 3.0 * mdy * ir5) / _FOUR_PI,
+            (ks * dz - 3.0 * mdz * ir5) / _FOUR_PI,
+            (kd * dx - ks * nx + km * mdx + kn * mnx) / _FOUR_PI,
+            (kd * dy - ks * ny + km * mdy + kn * mny) / _FOUR_PI,
+            (kd * dz - ks * nz + km * mdz + kn * mnz) / _FOUR_PI)
 
 
 @njit(cache=True)
@@ -164,21 +236,22 @@ def potential_matrices(points, cor, nc, n, cen, area, diam, collocation):
 
 
 @njit(cache=True, parallel=True)
-def velocity_matrices(points, cor, nc, n, cen, area, diam):
-    """Velocity influence ``(m, n, 3)`` of unit source and unit doublet panels at ``points``."""
+def velocity_matrices(points, cor, nc, n, cen, area, diam, mom):
+    """Velocity influence ``(m, n, 3)`` of unit source and unit doublet panels at ``points``
+    (``mom``: the panels' :func:`second_moments`)."""
     m = points.shape[0]
     npan = cor.shape[0]
     VS = np.empty((m, npan, 3))
     VD = np.empty((m, npan, 3))
     for i in prange(m):
         for j in range(npan):
-            panel_velocity(points[i], cor[j], nc[j], n[j], cen[j], area[j], diam[j],
+            panel_velocity(points[i], cor[j], nc[j], n[j], cen[j], area[j], diam[j], mom[j],
                            VS[i, j], VD[i, j])
     return VS, VD
 
 
 @njit(cache=True, parallel=True)
-def normal_velocity_coupling(points, normals, sigma, cor, nc, n, cen, area, diam):
+def normal_velocity_coupling(points, normals, sigma, cor, nc, n, cen, area, diam, mom):
     """The body's panels at points with unit normals (a coupled model's wing collocation
     points): the normal velocity of unit doublets ``A (m, n)``, the velocity of the sources
     ``sigma`` ``(m, 3)`` and the unit doublets' velocity ``(m, 3, n)`` (row-major, so that
@@ -194,7 +267,8 @@ def normal_velocity_coupling(points, normals, sigma, cor, nc, n, cen, area, diam
         vd = np.empty(3)
         ux = uy = uz = 0.0
         for j in range(npan):
-            panel_velocity(points[i], cor[j], nc[j], n[j], cen[j], area[j], diam[j], vs, vd)
+            panel_velocity(points[i], cor[j], nc[j], n[j], cen[j], area[j], diam[j], mom[j],
+                           vs, vd)
             ux += sigma[j] * vs[0]
             uy += sigma[j] * vs[1]
             uz += sigma[j] * vs[2]
@@ -205,9 +279,11 @@ def normal_velocity_coupling(points, normals, sigma, cor, nc, n, cen, area, diam
 
 
 @njit(cache=True, inline="always")
-def _panel_induced(p, j, sigma, mu, cor, nc, n, cen, area, far2, vs, vd):
+def _panel_induced(p, j, sigma, mu, cor, nc, n, cen, area, mom, near2, far2, vs, vd):
     """Velocity at ``p`` of panel ``j`` with strengths ``sigma[j]``, ``mu[j]``: point source
-    and doublet beyond ``sqrt(far2[j])``, the exact panel nearer (``vs``, ``vd`` scratch)."""
+    and doublet beyond ``sqrt(far2[j])``, the second-order expansion beyond
+    ``sqrt(near2[j])`` (:func:`_second_order`), the exact panel nearer (``vs``, ``vd``
+    scratch)."""
     dx, dy, dz = p[0] - cen[j, 0], p[1] - cen[j, 1], p[2] - cen[j, 2]
     d2 = dx * dx + dy * dy + dz * dz
     if d2 > far2[j]:
@@ -217,14 +293,20 @@ def _panel_induced(p, j, sigma, mu, cor, nc, n, cen, area, far2, vs, vd):
         fs, fm = sigma[j] * f, -mu[j] * f
         return (fs * dx + fm * (n[j, 0] - nd * dx), fs * dy + fm * (n[j, 1] - nd * dy),
                 fs * dz + fm * (n[j, 2] - nd * dz))
+    if d2 > near2[j]:
+        sx, sy, sz, qx, qy, qz = _second_order(dx, dy, dz, n[j, 0], n[j, 1], n[j, 2],
+                                               area[j], mom[j])
+        return (sigma[j] * sx + mu[j] * qx, sigma[j] * sy + mu[j] * qy,
+                sigma[j] * sz + mu[j] * qz)
     panel_velocity_exact(p, cor[j], nc[j], n[j], vs, vd)
     return (sigma[j] * vs[0] + mu[j] * vd[0], sigma[j] * vs[1] + mu[j] * vd[1],
             sigma[j] * vs[2] + mu[j] * vd[2])
 
 
 @njit(cache=True, parallel=True)
-def induced_velocity(points, sigma, mu, cor, nc, n, cen, area, diam):
-    """Velocity ``(m, 3)`` induced at ``points`` by panels of strengths ``sigma``, ``mu``.
+def induced_velocity(points, sigma, mu, cor, nc, n, cen, area, diam, mom):
+    """Velocity ``(m, 3)`` induced at ``points`` by panels of strengths ``sigma``, ``mu``
+    (``mom``: their :func:`second_moments`).
 
     The far-field terms are summed inline (scalar accumulators): this is the per-step path of
     a coupled model."""
@@ -232,13 +314,15 @@ def induced_velocity(points, sigma, mu, cor, nc, n, cen, area, diam):
     npan = cor.shape[0]
     out = np.zeros((m, 3))
     far2 = (FAR_FIELD * diam) ** 2
+    near2 = (NEAR_FIELD * diam) ** 2
     for i in prange(m):
         p = points[i]
         vs = np.empty(3)
         vd = np.empty(3)
         ux = uy = uz = 0.0
         for j in range(npan):
-            wx, wy, wz = _panel_induced(p, j, sigma, mu, cor, nc, n, cen, area, far2, vs, vd)
+            wx, wy, wz = _panel_induced(p, j, sigma, mu, cor, nc, n, cen, area, mom, near2,
+                                        far2, vs, vd)
             ux += wx
             uy += wy
             uz += wz
@@ -322,8 +406,8 @@ def _multipole_velocity(dx, dy, dz, q, pm, mm, Q):
 
 
 @njit(cache=True, parallel=True)
-def induced_velocity_clustered(points, sigma, mu, cor, nc, n, cen, area, diam, order, starts,
-                               C, open2, p_starts, p_C, p_open2):
+def induced_velocity_clustered(points, sigma, mu, cor, nc, n, cen, area, diam, mom, order,
+                               starts, C, open2, p_starts, p_C, p_open2):
     """:func:`induced_velocity` with the panels in a two-level cluster tree: a parent (the
     clusters ``p_starts[K]:p_starts[K+1]``, centre ``p_C[K]``) whose centre is farther than
     ``sqrt(p_open2[K])`` from the point acts through its multipole, else each of its
@@ -335,6 +419,7 @@ def induced_velocity_clustered(points, sigma, mu, cor, nc, n, cen, area, diam, o
     m = points.shape[0]
     out = np.zeros((m, 3))
     far2 = (FAR_FIELD * diam) ** 2
+    near2 = (NEAR_FIELD * diam) ** 2
     for i in prange(m):
         px, py, pz = points[i, 0], points[i, 1], points[i, 2]
         vs = np.empty(3)
@@ -358,7 +443,7 @@ def induced_velocity_clustered(points, sigma, mu, cor, nc, n, cen, area, diam, o
                     continue
                 for t in range(starts[k], starts[k + 1]):
                     wx, wy, wz = _panel_induced(points[i], order[t], sigma, mu, cor, nc, n,
-                                                cen, area, far2, vs, vd)
+                                                cen, area, mom, near2, far2, vs, vd)
                     ux += wx
                     uy += wy
                     uz += wz

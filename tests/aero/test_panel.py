@@ -108,6 +108,8 @@ def test_far_field_expansion_matches_exact_at_the_switch_and_decays_as_quadrupol
     dirs = rng.normal(size=(30, 3))
     dirs /= np.linalg.norm(dirs, axis=1)[:, None]
 
+    mom = pk.second_moments(m.corners, m.n_corners, m.centroids)
+
     def worst(factor):
         err = np.zeros(4)
         for j in range(0, m.n_panels, 7):
@@ -118,7 +120,7 @@ def test_far_field_expansion_matches_exact_at_the_switch_and_decays_as_quadrupol
                 s, d = pk.panel_potential(p, *geo, A, dia)
                 se, de = pk.panel_potential_exact(p, *geo)
                 v = [np.empty(3) for _ in range(4)]
-                pk.panel_velocity(p, *geo, A, dia, v[0], v[1])
+                pk.panel_velocity(p, *geo, A, dia, mom[j], v[0], v[1])
                 pk.panel_velocity_exact(p, geo[0], geo[1], geo[2], v[2], v[3])
                 scale = A / (4 * np.pi * (factor * pk.FAR_FIELD * dia) ** 2)
                 err = np.maximum(err, [abs(s / se - 1), abs(d - de) / scale,
@@ -129,6 +131,72 @@ def test_far_field_expansion_matches_exact_at_the_switch_and_decays_as_quadrupol
     e1, e2 = worst(1.0), worst(2.0)
     assert (e1 < [1e-3, 3e-3, 3e-3, 7e-3]).all(), e1
     assert (e1 / e2 > 3.4).all(), e1 / e2
+
+
+def test_second_moments_of_a_square_and_a_triangle():
+    """``second_moments`` against the closed forms: a unit square in the x-y plane about its
+    centre, ∫x² = ∫y² = 1/12, the rest 0; a right triangle with legs a, b along x, y about its
+    centroid, ∫x² = a³b/36, ∫y² = ab³/36, ∫xy = -a²b²/72."""
+    sq = np.array([[[-0.5, -0.5, 0.0], [0.5, -0.5, 0.0], [0.5, 0.5, 0.0], [-0.5, 0.5, 0.0]]])
+    got = pk.second_moments(sq, np.array([4]), np.zeros((1, 3)))[0]
+    np.testing.assert_allclose(got, [1 / 12, 1 / 12, 0, 0, 0, 0], atol=1e-15)
+    a, b = 2.0, 3.0
+    tri = np.array([[[0.0, 0.0, 0.0], [a, 0.0, 0.0], [0.0, b, 0.0], [0.0, 0.0, 0.0]]])
+    cen = np.array([[a / 3, b / 3, 0.0]])
+    got = pk.second_moments(tri, np.array([3]), cen)[0]
+    np.testing.assert_allclose(got, [a**3 * b / 36, a * b**3 / 36, 0, -a**2 * b**2 / 72, 0, 0],
+                               atol=1e-14)
+
+
+@pytest.mark.validation
+def test_second_order_velocity_matches_exact_at_the_near_switch_and_decays_as_octupole(
+        hawkmoth):
+    """The velocities' second-order expansion (:func:`panel_kernels._second_order`) against
+    the exact panels of the hawkmoth body (every 5th panel, 30 directions) at NEAR_FIELD
+    diameters: error, relative to the exact velocity, below 3e-3 (measured 6.8e-4 source,
+    2.1e-3 doublet) and below the point singularities' just beyond FAR_FIELD (measured
+    7.6e-3), which it replaces nearer, and falling with distance at least as (D/r)³, the
+    first neglected term's order: doubling the distance cuts it by more than 6 (measured 9.2
+    and 9.6)."""
+    from insectdyn.aero.mesh import body_mesh
+
+    m = body_mesh(hawkmoth, 32, 20)
+    mom = pk.second_moments(m.corners, m.n_corners, m.centroids)
+    rng = np.random.default_rng(0)
+    dirs = rng.normal(size=(30, 3))
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+
+    def worst(dist):
+        err = np.zeros(2)
+        for j in range(0, m.n_panels, 5):
+            n, cen, A, dia = m.normals[j], m.centroids[j], m.areas[j], m.diameters[j]
+            for u in dirs:
+                p = cen + u * dist * dia
+                v = [np.empty(3) for _ in range(4)]
+                pk.panel_velocity_exact(p, m.corners[j], m.n_corners[j], n, v[0], v[1])
+                got = pk._second_order(*(p - cen), *n, A, mom[j])
+                err = np.maximum(err, [np.linalg.norm(got[:3] - v[0]) / np.linalg.norm(v[0]),
+                                       np.linalg.norm(got[3:] - v[1]) / np.linalg.norm(v[1])])
+        return err
+
+    def point_worst(dist):
+        err = 0.0
+        for j in range(0, m.n_panels, 5):
+            n, cen, A, dia = m.normals[j], m.centroids[j], m.areas[j], m.diameters[j]
+            for u in dirs:
+                p = cen + u * dist * dia * (1 + 1e-9)
+                v = [np.empty(3) for _ in range(4)]
+                pk.panel_velocity_exact(p, m.corners[j], m.n_corners[j], n, v[0], v[1])
+                pk.panel_velocity(p, m.corners[j], m.n_corners[j], n, cen, A, dia, mom[j],
+                                  v[2], v[3])
+                err = max(err, np.linalg.norm(v[2] - v[0]) / np.linalg.norm(v[0]),
+                          np.linalg.norm(v[3] - v[1]) / np.linalg.norm(v[1]))
+        return err
+
+    e1, e2 = worst(pk.NEAR_FIELD), worst(2 * pk.NEAR_FIELD)
+    assert (e1 < 3e-3).all(), e1
+    assert (e1 / e2 > 6).all(), e1 / e2
+    assert e1.max() < point_worst(pk.FAR_FIELD)
 
 
 @pytest.mark.validation
@@ -583,8 +651,8 @@ def test_coupling_building_blocks_equal_their_definitions(hawkmoth):
                 rng.uniform(-0.006, 0.006, 40)]
     nrm = rng.standard_normal((40, 3))
     nrm /= np.linalg.norm(nrm, axis=1)[:, None]
-    A, us, vd = pk.normal_velocity_coupling(pts, nrm, sigma, *body._geo)
-    VS, VD = pk.velocity_matrices(pts, *body._geo)
+    A, us, vd = pk.normal_velocity_coupling(pts, nrm, sigma, *body._geo, body._mom)
+    VS, VD = pk.velocity_matrices(pts, *body._geo, body._mom)
     assert np.abs(A - np.einsum("ijk,ik->ij", VD, nrm)).max() < 1e-13 * np.abs(A).max()
     ref = np.einsum("ijk,j->ik", VS, sigma)
     assert np.abs(us - ref).max() < 1e-13 * np.abs(ref).max()
