@@ -651,33 +651,36 @@ def _ring_fade(g, lo, h, vals, s0, width, n):
     potential seen by the body: with s_lb a lower bound of the signed distance of the ring's
     two triangles (the smallest at (n+1)(n+2)/2 sample points of each, less the largest edge
     / n), w = 0 for s_lb <= s0, 1 for s_lb >= s0 + width, and the C¹ ramp 3t² - 2t³ between.
-    Every quantity is continuous in the vertices (fixed samples), so w is too."""
+    Every quantity is continuous in the vertices (fixed samples), so w is too. Written in
+    scalars (the corner and sample arithmetic of 3-vectors allocated an array per sample)."""
     nr, ns = g.shape[0] - 1, g.shape[1] - 1
     n0, n1, n2 = vals.shape
     hi = (lo[0] + (n0 - 1) * h, lo[1] + (n1 - 1) * h, lo[2] + (n2 - 1) * h)
     out = np.ones((nr, ns))
+    cx = np.empty(4)
+    cy = np.empty(4)
+    cz = np.empty(4)
     for i in range(nr):
         for j in range(ns):
-            c = (g[i, j], g[i + 1, j], g[i + 1, j + 1], g[i, j + 1])
-            off = False
-            for ax in range(3):
-                cmin = min(c[0][ax], c[1][ax], c[2][ax], c[3][ax])
-                cmax = max(c[0][ax], c[1][ax], c[2][ax], c[3][ax])
-                if cmax < lo[ax] or cmin > hi[ax]:
-                    off = True
-            if off:
+            for k, (a, b) in enumerate(((i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1))):
+                cx[k], cy[k], cz[k] = g[a, b, 0], g[a, b, 1], g[a, b, 2]
+            if (cx.max() < lo[0] or cx.min() > hi[0] or cy.max() < lo[1] or cy.min() > hi[1]
+                    or cz.max() < lo[2] or cz.min() > hi[2]):
                 continue
             edge = 0.0
             for a, b in ((0, 1), (1, 2), (2, 3), (3, 0), (0, 2)):
-                d = c[b] - c[a]
-                edge = max(edge, math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2))
+                dx, dy, dz = cx[b] - cx[a], cy[b] - cy[a], cz[b] - cz[a]
+                edge = max(edge, math.sqrt(dx ** 2 + dy ** 2 + dz ** 2))
             smin = np.inf
             for t in range(2):
-                p0, p1, p2 = c[0], c[1 + t], c[2 + t]
+                e1x, e1y, e1z = cx[1 + t] - cx[0], cy[1 + t] - cy[0], cz[1 + t] - cz[0]
+                e2x, e2y, e2z = cx[2 + t] - cx[0], cy[2 + t] - cy[0], cz[2 + t] - cz[0]
                 for u in range(n + 1):
                     for v in range(n + 1 - u):
-                        x = p0 + (u / n) * (p1 - p0) + (v / n) * (p2 - p0)
-                        smin = min(smin, _trilinear(x[0], x[1], x[2], lo, h, vals))
+                        fu, fv = u / n, v / n
+                        smin = min(smin, _trilinear(cx[0] + fu * e1x + fv * e2x,
+                                                    cy[0] + fu * e1y + fv * e2y,
+                                                    cz[0] + fu * e1z + fv * e2z, lo, h, vals))
             tt = (smin - edge / n - s0) / width
             if tt <= 0.0:
                 out[i, j] = 0.0
