@@ -607,6 +607,16 @@ def _report_markdown(summary: dict[str, Any], members, pairs, t1_md, t2_md, fl_m
               "(docs/validation/panel.md, sec. 5), so its body effect is mostly a wing-root "
               "effect, and it depends on that choice.",
               ""]
+    if any(a.startswith("uvlm") for a in run):
+        lines += ["The UVLM trims are not converged in the lattice and the time step at the "
+                  "default resolution (4×8 panels a wing, 40 steps a wingbeat; --quick is "
+                  "coarser still): for the default hawkmoth, refined to 8×16 panels and 80 "
+                  "steps, f rises by 1.2, 0.8 and 0.6 Hz at 0, 1 and 2 m/s (toward the "
+                  "paper's), φ̄ moves by up to 0.9° and the 3 m/s trim, near the fold of its "
+                  "orbit branch, by a few hertz (docs/validation.md, \"Resolution of the "
+                  "study's Table 1\"; benchmarks/table1_convergence.py). Part of the frequency "
+                  "gap is the default lattice's; the φ̄ gap at 1–3 m/s is not (it moves by "
+                  "less than 1°).", ""]
     lines += ["## Table 1", "", *t1_md[2:], "## Fig. 3", ""]
     for name, path in summary["figures"].items():
         if name.startswith("fig3"):
