@@ -25,9 +25,10 @@ velocities (not the potentials, whose matrices the body's own system is built of
 ``NEAR_FIELD`` and ``FAR_FIELD`` diameters, the expansion to second order instead of the exact
 panel (:func:`_second_order`): the area centroid makes the first moment vanish, so the next
 term is the panel's second area moment M (:func:`second_moments`); its error at 4 diameters,
-1.6e-3 of the panel's velocity, is below the point singularity's 7.4e-3 just beyond 8 (both
-the hawkmoth body's worst over panels and directions, tested), and a point-panel pair costs a
-tenth of the exact one (the body's velocity at the hover wake's vertices: 1.9x faster).
+2.1e-3 of the panel's velocity, is below the point singularities' 7.6e-3 just beyond 8 (both
+the hawkmoth body's worst over every fifth panel and 30 directions, tested), and it costs far
+less than the exact panel (two solid angles, four logarithms): the body's velocity at the
+wake vertices of a hover residual 1.9x faster.
 """
 
 from __future__ import annotations
