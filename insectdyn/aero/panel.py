@@ -92,7 +92,8 @@ class PanelBody:
         c = np.ascontiguousarray
         self._geo = (c(mesh.corners), c(mesh.n_corners.astype(np.int64)), c(mesh.normals),
                      c(mesh.centroids), c(mesh.areas), c(mesh.diameters))
-        self._mom = pk.second_moments(*self._geo[:2], self._geo[3])  # velocities' expansion
+        # the panels' second area moments, for the velocities' expansion beyond NEAR_FIELD
+        self._mom = pk.second_moments(mesh.corners, mesh.n_corners, mesh.centroids)
         S, D = pk.potential_matrices(c(mesh.centroids), *self._geo, True)
         self._S = S
         self._D = D

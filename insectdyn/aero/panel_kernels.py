@@ -151,8 +151,7 @@ def second_moments(cor: np.ndarray, nc: np.ndarray, cen: np.ndarray) -> np.ndarr
     ``A/12 (Σ v_k v_kᵀ + (Σ v_k)(Σ v_k)ᵀ)`` (v_k a triangle's corners relative to the
     centroid; exact for a triangle)."""
     out = np.zeros((len(cor), 6))
-    tris = [(0, 1, 2, nc >= 3), (0, 2, 3, nc == 4)]
-    for a, b, c, use in tris:
+    for a, b, c, use in ((0, 1, 2, 1.0), (0, 2, 3, nc == 4)):  # a quad's second triangle
         v = cor[:, [a, b, c]] - cen[:, None, :]  # (n, 3, 3): corners x coordinates
         area = 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
         tot = v.sum(axis=1)

@@ -200,6 +200,34 @@ def test_second_order_velocity_matches_exact_at_the_near_switch_and_decays_as_oc
 
 
 @pytest.mark.validation
+def test_body_velocity_panel_sum_against_exact_panels(hawkmoth):
+    """The body's velocity as the coupled model sums it panel by panel
+    (``PanelBody.induced_velocity``: exact within NEAR_FIELD, second order to FAR_FIELD,
+    point singularities beyond) against every panel exact, at 120 points 2-20 mm off the
+    hawkmoth body at incidence and pitching, where a fifth of the point-panel pairs fall
+    between 4 and 8 diameters: below 2e-4 of the largest velocity (measured 1.32e-4, as with
+    every panel within 8 diameters exact: the point singularities beyond dominate it)."""
+    from insectdyn.aero.mesh import body_mesh
+
+    body = PanelBody(body_mesh(hawkmoth, 32, 20))
+    st = body.steady(np.array([-4.0, 0.0, 0.5]), np.array([0.0, 3.0, 0.0]), rho=1.2)
+    m = body.mesh
+    rng = np.random.default_rng(2)
+    k = rng.integers(0, m.n_panels, 120)
+    pts = m.centroids[k] + m.normals[k] * rng.uniform(0.002, 0.02, 120)[:, None]
+    dist = np.linalg.norm(pts[:, None] - m.centroids[None], axis=2) / m.diameters[None]
+    assert ((dist > pk.NEAR_FIELD) & (dist <= pk.FAR_FIELD)).mean() > 0.15
+    ref = np.zeros((len(pts), 3))
+    vs, vd = np.empty(3), np.empty(3)
+    for i, p in enumerate(pts):
+        for j in range(m.n_panels):
+            pk.panel_velocity_exact(p, m.corners[j], m.n_corners[j], m.normals[j], vs, vd)
+            ref[i] += st.sigma[j] * vs + st.mu[j] * vd
+    got = body.induced_velocity(pts, st.sigma, st.mu)
+    assert np.abs(got - ref).max() < 2e-4 * np.linalg.norm(ref, axis=1).max()
+
+
+@pytest.mark.validation
 def test_doublet_rows_see_the_whole_closed_surface(sphere16, hawkmoth):
     """Gauss: a closed surface subtends -4π from inside, so every row of the doublet matrix
     sums to 1 (self term ½ + the rest ½); the far-field point doublets beyond 8 diameters keep
