@@ -73,9 +73,13 @@ def _edge(xa, ya, za, la, xb, yb, zb, lb, n):
     return dist * lg, nux * lg, nuy * lg, nuz * lg, f * cx, f * cy, f * cz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _exact(p, cor, nc, n):
-    """Σ ν·r L, Ω, Σ ν L (3) and the unit ring velocity ×4π (3) of a flat panel at p."""
+    """Σ ν·r L, Ω, Σ ν L (3) and the unit ring velocity ×4π (3) of a flat panel at p.
+
+    A call, not inlined into its two callers: inlined, its body (four edges, two solid angles)
+    was compiled twice, 7 s of the 50 s first compilation of the ``uvlm+body`` kernels; as a
+    call the numbers are the same to the bit and a study residual as fast (measured)."""
     x0, y0, z0 = cor[0, 0] - p[0], cor[0, 1] - p[1], cor[0, 2] - p[2]
     x1, y1, z1 = cor[1, 0] - p[0], cor[1, 1] - p[1], cor[1, 2] - p[2]
     x2, y2, z2 = cor[2, 0] - p[0], cor[2, 1] - p[1], cor[2, 2] - p[2]

@@ -137,6 +137,15 @@ class _StalledError(Exception):
     """Raised inside MINPACK's residual calls to end a stalled solve."""
 
 
+class _ConvergedError(Exception):
+    """Raised inside MINPACK's residual calls at the first residual within the tolerance, which
+    MINPACK's own tests (on the step and the decrease, not on ‖r‖) would refine further."""
+
+    def __init__(self, z: np.ndarray, r: np.ndarray) -> None:
+        super().__init__()
+        self.z, self.r = z, r
+
+
 def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.ndarray,
                         scale: np.ndarray, tol: float, max_evaluations: int) -> Root:
     """Root of ``residual`` by Levenberg–Marquardt (MINPACK through ``scipy.optimize``) with
@@ -152,8 +161,12 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
     ``max_evaluations`` bounds the residual evaluations, Jacobian columns included. A stalled
     solve (:class:`_StallWatch`) stops with its best iterate (least ‖r‖₂, what LM minimises)
     and no Jacobian; one whose residual is orthogonal to its Jacobian's columns (MINPACK's
-    ``gtol`` = :data:`LOCAL_MINIMUM_COSINE`) at a local minimum (``local_minimum``). Returns a
-    :class:`Root` (its Jacobian MINPACK's last difference one)."""
+    ``gtol`` = :data:`LOCAL_MINIMUM_COSINE`) at a local minimum (``local_minimum``). A solve
+    stops at its first evaluation with max |r| <= ``tol``, with a forward-difference Jacobian
+    there (``len(z0)`` more evaluations, as scipy's own final one): MINPACK's tests are on the
+    step and the decrease, so it went on refining (the --quick hover ``uvlm`` trim: from
+    6.5e-10 to 3e-15 in 34 more evaluations, 331 in all; now 297). Returns a :class:`Root`
+    (its Jacobian the difference one at the root, or MINPACK's last)."""
     count = [0]
     watch = _StallWatch(len(z0))
 
@@ -165,14 +178,27 @@ def levenberg_marquardt(residual: Callable[[np.ndarray], np.ndarray], z0: np.nda
             r = np.asarray(residual(z), float)
         except StepRejected:  # only a rejected time step; bad input reaches the user
             return np.full(len(z0), 10.0)
+        if np.all(np.isfinite(r)) and np.max(np.abs(r)) <= tol:
+            raise _ConvergedError(np.array(z, float), r)
         if watch.stalled(z, r):
             raise _StalledError
         return r
+
+    def plain(z: np.ndarray) -> np.ndarray | None:
+        try:
+            return np.asarray(residual(z), float)
+        except StepRejected:
+            return None
 
     try:
         sol = least_squares(safe, z0, x_scale=scale, diff_step=1e-6, method="lm",
                             xtol=1e-15, ftol=1e-15, gtol=LOCAL_MINIMUM_COSINE,
                             max_nfev=max_evaluations)
+    except _ConvergedError as done:
+        z = done.z
+        steps = 1e-6 * np.maximum(np.abs(z), np.asarray(scale, float))
+        J = _difference_jacobian(plain, z, done.r, steps)
+        return Root(z, done.r, count[0] + len(z), J)
     except _StalledError:
         z, r, _ = watch.best
         if z is None:  # no step of the budget had a residual

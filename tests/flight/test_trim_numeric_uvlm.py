@@ -238,3 +238,19 @@ def test_trial_point_out_of_range_is_a_rejected_step_and_a_last_iterate_a_failed
     assert not isinstance(e.value, ParameterError)
     good = _trial_kin(kin0, np.array([25.0, -0.2, 1.5]))
     assert good.frequency_hz == 25.0
+
+
+def test_levenberg_marquardt_stops_at_the_tolerance_with_a_jacobian_there():
+    """MINPACK's own tests are on the step and the decrease, not on ‖r‖: the solve stops at the
+    first evaluation within ``tol`` (1e-6 here, against 1e-12 refined further by MINPACK from
+    the same start), and returns the forward-difference Jacobian at that point, within 1e-4
+    of the exact one (the linear part A plus the quadratic terms' derivative, tiny there)."""
+    f, root = _ill_conditioned()
+    z0 = root + np.array([0.5, 0.01, -0.01])
+    coarse, fine = _Counted(f), _Counted(f)
+    loose = levenberg_marquardt(coarse, z0, np.array([1.0, 0.1, 0.1]), 1e-6, 50)
+    tight = levenberg_marquardt(fine, z0, np.array([1.0, 0.1, 0.1]), 1e-12, 50)
+    assert 1e-12 < np.max(np.abs(loose.r)) <= 1e-6 and np.max(np.abs(tight.r)) <= 1e-12
+    assert loose.evaluations == coarse.n < tight.evaluations == fine.n
+    A = np.array([[-0.128, 75.4, 91.9], [-0.123, 41.5, 74.8], [0.0152, 132.6, -51.0]])
+    assert np.allclose(loose.jacobian, A, rtol=1e-4, atol=1e-4 * np.abs(A).max())

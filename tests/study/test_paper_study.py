@@ -5,7 +5,7 @@ files.
 Runtime: the quasi-steady pair (`qs`, `qs+body`) runs at all five speeds (~20 s of CPU), with
 the inputs sections: the qs trim sensitivity units and the pair again with the calibrated
 preset; the default models, all four, run at 1 and 2 m/s only (~55 s on 2 cores, without the
-inputs sections): at --quick the UVLM's periodic trim at 0 m/s takes 375 evaluations (MINPACK's
+inputs sections): at --quick the UVLM's periodic trim at 0 m/s takes 297 evaluations (MINPACK's
 LM finds the orbit after the Broyden LM stalls). The marks are also exercised by trims made to
 fail."""
 
