@@ -30,6 +30,12 @@ from typing import Any
 
 import numpy as np
 
+Runs = Callable[[Callable[[np.ndarray], np.ndarray], Sequence[np.ndarray]], list[np.ndarray]]
+"""How independent simulations are evaluated: ``runs(f, points)`` returns ``[f(p) for p in
+points]``, in order, computed anywhere (e.g. as Dask tasks of their own,
+:mod:`insectdyn.study.executor`); ``f`` and the points must then pickle. None: one after the
+other, here."""
+
 RTOL = 0.05
 """Relative tolerance of |D⁺(h) − D⁺(2h)|: 5 % of the derivative (a smooth mean is O(h²) ≈ 1e-8
 apart at the default step, so any disagreement above round-off is a symptom, not truncation)."""
@@ -92,15 +98,22 @@ class DerivativeConvergence:
 
 
 def central_differences(mean: Callable[[np.ndarray], np.ndarray], h: np.ndarray,
-                        labels: Sequence[str], progress: Callable[[str], None]
-                        ) -> tuple[np.ndarray, np.ndarray]:
+                        labels: Sequence[str], progress: Callable[[str], None],
+                        runs: Runs | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(D(h), D(2h)): central differences of ``mean`` (a wrench mean of the perturbation vector,
-    length ``len(h)``) at the steps ``h`` and ``2h`` per column; 4 evaluations per column."""
-    cols_h, cols_2h = [], []
-    for j, label in enumerate(labels):
-        progress(f"stability column {j + 1}/{len(h)} ({label}, central differences)")
-        e = np.zeros(len(h))
-        e[j] = h[j]
-        cols_h.append((mean(e) - mean(-e)) / (2 * h[j]))
-        cols_2h.append((mean(2 * e) - mean(-2 * e)) / (4 * h[j]))
-    return np.array(cols_h).T, np.array(cols_2h).T
+    length ``len(h)``) at the steps ``h`` and ``2h`` per column; 4 evaluations per column, one
+    after the other or all at once by ``runs`` (:data:`Runs`), the same numbers."""
+    n = len(h)
+    points = [c * h[j] * np.eye(n)[j] for j in range(n) for c in (1.0, -1.0, 2.0, -2.0)]
+    if runs is None:
+        values = []
+        for j, label in enumerate(labels):
+            progress(f"stability column {j + 1}/{n} ({label}, central differences)")
+            values.extend(mean(p) for p in points[4 * j:4 * j + 4])
+    else:
+        progress(f"stability columns: {len(points)} runs at once")
+        values = list(runs(mean, points))
+    w = np.asarray(values, float).reshape(n, 4, -1)
+    cols_h = (w[:, 0] - w[:, 1]) / (2 * h[:, None])
+    cols_2h = (w[:, 2] - w[:, 3]) / (4 * h[:, None])
+    return cols_h.T, cols_2h.T

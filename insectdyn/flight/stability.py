@@ -34,7 +34,7 @@ from insectdyn.flight.averaging import (
     tethered_average,
 )
 from insectdyn.flight.casadi_trim import casadi_model
-from insectdyn.flight.differences import DerivativeConvergence, central_differences
+from insectdyn.flight.differences import DerivativeConvergence, Runs, central_differences
 from insectdyn.flight.modes import (
     _DERIV_NAMES,
     LongitudinalDerivatives,
@@ -71,8 +71,8 @@ def _derivatives_ad(model: InsectModel, tr: TrimResult, aero) -> np.ndarray:
 
 
 def _derivatives_fd(model: InsectModel, tr: TrimResult, aero, step: float,
-                    progress: Progress = no_progress, fd_wake: str = "rest"
-                    ) -> tuple[np.ndarray, np.ndarray]:
+                    progress: Progress = no_progress, fd_wake: str = "rest",
+                    runs: Runs | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(D(h), D(2h)) (3×3, SI) by central differences of the numpy wingbeat mean
     (:func:`~insectdyn.flight.differences.central_differences`); a stateful model's runs start
     from rest or from the base run's developed wake (``fd_wake``, :func:`stability`)."""
@@ -94,13 +94,13 @@ def _derivatives_fd(model: InsectModel, tr: TrimResult, aero, step: float,
                              tr.n_steps, n_cycles, start)
         return np.array(flight_mechanics_wrench(psi, w[:3], w[3:], np))
 
-    return central_differences(mean, steps, ("du", "dw", "dq"), progress)
+    return central_differences(mean, steps, ("du", "dw", "dq"), progress, runs)
 
 
 def stability(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel = "qs",
               method: str | None = None, step: float = 1e-4,
-              progress: Progress = no_progress, dof: int = 4, fd_wake: str = "rest"
-              ) -> StabilityResult:
+              progress: Progress = no_progress, dof: int = 4, fd_wake: str = "rest",
+              runs: Runs | None = None) -> StabilityResult:
     """Cycle-averaged stability at a trim (the paper's §2.3.3, eqs. 15–19).
 
     ``dof=4`` (default): the paper's longitudinal analysis; ``dof=6``: the 8×8 system with the
@@ -122,7 +122,9 @@ def stability(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel
     (docs/validation.md): from rest the sensitivity of the third wingbeat's mean grows ~20×
     per wingbeat and the derivatives do not converge in the step; the frozen-wake ones do, but
     leave out the wake's adaptation to the perturbation. ``progress`` is called with each
-    derivative column.
+    derivative column. ``runs`` (``"fd"``, dof 4): how the 12 runs of the differences are
+    evaluated (:data:`~insectdyn.flight.differences.Runs`; None: one after the other here),
+    e.g. as Dask tasks of their own; the numbers do not depend on it.
     """
     if dof not in (4, 6):
         raise ParameterError(f"dof: {dof!r}; allowed: 4, 6")
@@ -137,7 +139,7 @@ def stability(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel
         progress("stability columns (AD)")
         D = _derivatives_ad(model, trim_result, resolved)
     else:
-        D, D2 = _derivatives_fd(model, trim_result, resolved, step, progress, fd_wake)
+        D, D2 = _derivatives_fd(model, trim_result, resolved, step, progress, fd_wake, runs)
     derivs = LongitudinalDerivatives.from_matrix(D)
     scales = reference_scales(model, trim_result.kinematics)
     conv = None
@@ -167,12 +169,14 @@ def _monodromy_ad(model: InsectModel, tr: TrimResult, aero: AeroModel) -> np.nda
 
 def floquet(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel = "qs",
             averaged: StabilityResult | None = None,
-            progress: Progress = no_progress, dof: int = 4) -> FloquetResult:
+            progress: Progress = no_progress, dof: int = 4,
+            runs: Runs | None = None) -> FloquetResult:
     """Monodromy matrix of the trimmed orbit from the integrator's sensitivities (CasADi AD);
     for a model without a CasADi form, by differences of the simulated wingbeat
     (:func:`insectdyn.flight.trim_numeric.floquet_numeric`). ``dof=6``: the 8×8 monodromy of
     the full orbit, a :class:`~insectdyn.flight.floquet6.FloquetResult6`
-    (:func:`insectdyn.flight.floquet6.floquet6`; ``averaged`` a dof-6 stability result)."""
+    (:func:`insectdyn.flight.floquet6.floquet6`; ``averaged`` a dof-6 stability result).
+    ``runs``: how the differenced wingbeats are evaluated (:func:`stability`'s)."""
     if dof not in (4, 6):
         raise ParameterError(f"dof: {dof!r}; allowed: 4, 6")
     if dof == 6:
@@ -182,7 +186,7 @@ def floquet(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel =
     resolved = resolve_aero(aero, model)
     if not resolved.has_casadi_form:
         return floquet_numeric(model, trim_result, resolved, averaged=averaged,
-                               progress=progress)
+                               progress=progress, runs=runs)
     progress("Floquet columns (AD monodromy)")
     Phi = _monodromy_ad(model, trim_result, resolved)
     return floquet_result(trim_result.speed, resolved.name, Phi, averaged)

@@ -52,6 +52,7 @@ from insectdyn.dynamics.state import BodyState, PlanarState
 from insectdyn.errors import ConvergenceError, ParameterError, StepRejected
 from insectdyn.flight.averaging import reference_scales, tethered_average
 from insectdyn.flight.casadi_trim import trim_casadi
+from insectdyn.flight.differences import Runs
 from insectdyn.flight.results import (
     FloquetResult,
     Progress,
@@ -307,8 +308,11 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
 
 def floquet_numeric(model: InsectModel, trim_result: TrimResult, aero: str | AeroModel,
                     averaged: StabilityResult | None = None, warmup: int = 1,
-                    rel_step: float = 1e-5, progress: Progress = no_progress) -> FloquetResult:
-    """Monodromy matrix by central differences of the one-wingbeat map in a developed wake."""
+                    rel_step: float = 1e-5, progress: Progress = no_progress,
+                    runs: Runs | None = None) -> FloquetResult:
+    """Monodromy matrix by central differences of the one-wingbeat map in a developed wake
+    (each perturbed wingbeat from the warm-up's snapshot: independent runs, evaluated one after
+    the other or by ``runs``, :data:`~insectdyn.flight.differences.Runs`)."""
     tr = trim_result
     aero_model = resolve_aero(aero, model)
     kin = tr.kinematics
@@ -330,9 +334,15 @@ def floquet_numeric(model: InsectModel, trim_result: TrimResult, aero: str | Aer
         return np.array(_planar(last, -1).flight_mechanics_nd(U, T))
 
     h = rel_step * np.maximum(1.0, np.abs(z_ref))
-    cols = []
-    for k, (e, hh) in enumerate(zip(np.diag(h), h, strict=True)):
-        progress(f"Floquet column {k + 1}/{len(h)} (central differences)")
-        cols.append((one_wingbeat(z_ref + e) - one_wingbeat(z_ref - e)) / (2 * hh))
+    points = [z_ref + c * e for e in np.diag(h) for c in (1.0, -1.0)]
+    if runs is None:
+        ends = []
+        for k in range(len(h)):
+            progress(f"Floquet column {k + 1}/{len(h)} (central differences)")
+            ends.extend(one_wingbeat(p) for p in points[2 * k:2 * k + 2])
+    else:
+        progress(f"Floquet columns: {len(points)} wingbeats at once")
+        ends = list(runs(one_wingbeat, points))
+    cols = [(ends[2 * k] - ends[2 * k + 1]) / (2 * hh) for k, hh in enumerate(h)]
     aero_model.restore(developed)  # leave the model in the developed wake it was given
     return floquet_result(tr.speed, aero_model.name, np.column_stack(cols), averaged)

@@ -18,7 +18,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     for aero in aeros:
         model_class(aero)  # a registered model, or a ParameterError naming them
     model = load_model(args.urdf, args.params)
-    executor = make_executor(args.workers, args.scheduler)
+    executor = make_executor(args.workers, args.scheduler, args.columns)
     try:
         summary = run_paper_study(model, args.out, aeros, speeds, n_steps=args.steps,
                                   quick=args.quick, progress=not args.quiet, executor=executor,
@@ -86,6 +86,10 @@ def add_parser(sub) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run the tasks on an existing Dask cluster, e.g. tcp://host:8786 "
                    "(dask-jobqueue on HPC)")
+    p.add_argument("--columns", choices=("auto", "on", "off"), default="auto",
+                   help="on Dask, a task's stability derivatives and Floquet columns as tasks "
+                   "of their own, for idle workers to take: auto (with 3 or more workers), "
+                   "on, off; the numbers do not change")
     p.add_argument("--preset", default="default",
                    help="kinematics preset: default (sourced), calibrated (the "
                    "calibrated-<aero> section written by insectdyn calibrate, fitted to the "

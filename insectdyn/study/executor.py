@@ -6,15 +6,25 @@ executor gives the same numbers. Dask workers run one task at a time with
 ``NUMBA_NUM_THREADS=1`` (set in the worker's environment before numba is imported; on an
 existing cluster by a worker plugin), so N workers use N cores without oversubscribing them.
 Dask is the optional ``dask`` extra: without it, asking for workers says how to install it.
+
+On a cluster of :data:`FAN_OUT_WORKERS` or more workers (or when asked), a task's stability
+derivatives and Floquet columns run as Dask tasks of their own (:class:`DaskRuns`: the twelve
+tethered runs of the differences, the eight perturbed wingbeats), so that idle workers take
+them. With two workers the study's batch keeps both busy to within seconds of its end, and a
+run shipped to another process costs its model's pickle (8.1 MB ``uvlm``, 18.8 MB
+``uvlm+body``, 0.13-0.14 s to load against 1-3.5 s a run), so they stay in their task there.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
+
+import numpy as np
 
 from insectdyn.errors import ParameterError
 from insectdyn.model.urdf import InsectModel
@@ -30,6 +40,12 @@ Starts = Mapping[StudyTask, "StudyTask | dict[str, Any]"]
 the same batch, whose result it then waits for (:attr:`StudyTask.parent`)."""
 
 STAGE_TOPIC = "insectdyn-stage"
+FAN_OUT_WORKERS = 3
+"""Workers from which a task's derivative and Floquet runs become Dask tasks by default."""
+COLUMNS = {"auto": None, "on": True, "off": False}
+"""``--columns``: :class:`DaskExecutor`'s ``columns``."""
+RUN_PRIORITY = 10**6
+"""Priority of those runs: ahead of every task of the batch, whose slot they fill."""
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
 WORKER_SATURATION = 1.0
 """Tasks a worker holds per thread (Dask's ``distributed.scheduler.worker-saturation``, default
@@ -89,6 +105,33 @@ def _numba_threads_plugin():
     return NumbaThreads()
 
 
+def _apply(f: Callable[[np.ndarray], np.ndarray], point: np.ndarray) -> np.ndarray:
+    """One run of :class:`DaskRuns` on a worker."""
+    numba = sys.modules.get("numba")
+    if numba is not None and os.environ.get("NUMBA_NUM_THREADS") == "1":
+        numba.set_num_threads(1)
+    return f(point)
+
+
+class DaskRuns:
+    """:data:`~insectdyn.flight.differences.Runs` as Dask tasks, submitted from a task on a
+    worker (:func:`run_task`'s ``runs``): ``f`` (a closure over the model and its bound
+    aerodynamics) scattered once, each point a task at :data:`RUN_PRIORITY`; while they run the
+    task's worker slot is free (``worker_client`` secedes), so that this worker runs them too.
+    Each run is a function of its point alone (a tethered run from rest, or a wingbeat from
+    the restored snapshot of a developed wake), so the numbers are the task's own."""
+
+    def __call__(self, f: Callable[[np.ndarray], np.ndarray],
+                 points: Sequence[np.ndarray]) -> list[np.ndarray]:
+        from distributed import worker_client
+
+        with worker_client() as client:
+            [shared] = client.scatter([f], hash=False)
+            futures = [client.submit(_apply, shared, p, pure=False, priority=RUN_PRIORITY)
+                       for p in points]
+            return client.gather(futures)
+
+
 class ParentResult:
     """The result of the task that a task continues from (:attr:`StudyTask.continue_from`),
     fetched on the worker when the task asks for it (its own trim did not converge): the future
@@ -115,9 +158,12 @@ class DaskExecutor:
     """Tasks on a Dask cluster: a new ``LocalCluster`` of ``workers`` single-threaded worker
     processes (its scheduler at :data:`WORKER_SATURATION`), or the existing cluster at
     ``scheduler`` (whose own configuration holds; ``distributed.scheduler.worker-saturation:
-    1.0`` in its Dask configuration keeps the study's order there too)."""
+    1.0`` in its Dask configuration keeps the study's order there too). ``columns``: whether a
+    task's derivative and Floquet runs are Dask tasks of their own (:class:`DaskRuns`); None:
+    with :data:`FAN_OUT_WORKERS` or more workers (module doc)."""
 
-    def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
+    def __init__(self, workers: int | None = None, scheduler: str | None = None,
+                 columns: bool | None = None) -> None:
         try:
             from distributed import Client, LocalCluster
         except ImportError:
@@ -140,6 +186,9 @@ class DaskExecutor:
                                             processes=True, env=dict(WORKER_ENV),
                                             dashboard_address=None)
             self.client = Client(self.cluster)
+        if columns is None:
+            columns = len(self.client.scheduler_info().get("workers", {})) >= FAN_OUT_WORKERS
+        self.columns = bool(columns)
 
     def run(self, model: InsectModel, tasks: Sequence[StudyTask], stage: Stage,
             work: Work = run_task, starts: Starts | None = None,
@@ -156,6 +205,8 @@ class DaskExecutor:
 
         if not tasks:
             return
+        if self.columns and work is run_task:
+            work = functools.partial(run_task, runs=DaskRuns())
         self.client.subscribe_topic(STAGE_TOPIC,
                                     lambda event: stage(event[1]["key"], event[1]["stage"]))
         shared = self._scattered(model)
@@ -254,12 +305,15 @@ def has_dask() -> bool:
     return True
 
 
-def make_executor(workers: int | str | None = None,
-                  scheduler: str | None = None) -> SerialExecutor | DaskExecutor:
+def make_executor(workers: int | str | None = None, scheduler: str | None = None,
+                  columns: str = "auto") -> SerialExecutor | DaskExecutor:
     """Where the tasks run. ``workers``: an int >= 1 is a Dask ``LocalCluster`` of that many
     workers, 0 (or ``None``) this process, ``"auto"`` one worker per core
     (:func:`available_cores`) when Dask is installed and there is more than one core, else this
-    process; ``scheduler``: an existing Dask cluster."""
+    process; ``scheduler``: an existing Dask cluster. ``columns`` (``--columns``): ``"auto"``,
+    ``"on"`` or ``"off"``, :class:`DaskExecutor`'s ``columns`` (None, True, False)."""
+    if columns not in COLUMNS:
+        raise ParameterError(f"--columns: {columns!r}; allowed: {', '.join(COLUMNS)}")
     if workers == "auto":
         if scheduler is not None:
             workers = None
@@ -274,7 +328,7 @@ def make_executor(workers: int | str | None = None,
                              "scheduler's own on an existing cluster)")
     if not workers and scheduler is None:
         return SerialExecutor()
-    return DaskExecutor(workers or None, scheduler)
+    return DaskExecutor(workers or None, scheduler, COLUMNS[columns])
 
 
 __all__ = ["DaskExecutor", "SerialExecutor", "available_cores", "has_dask", "make_executor"]

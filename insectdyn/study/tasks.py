@@ -23,6 +23,7 @@ from insectdyn.aero import AeroModel, model_class
 from insectdyn.aero.base import resolve_aero
 from insectdyn.errors import ConvergenceError
 from insectdyn.flight.averaging import tethered_average
+from insectdyn.flight.differences import Runs
 from insectdyn.flight.results import Progress, TrimResult, check_speed, no_progress
 from insectdyn.flight.stability import floquet, stability
 from insectdyn.flight.trim import continuation_start, trim
@@ -180,7 +181,7 @@ continuation's, called only where it is needed), or None."""
 
 
 def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progress,
-             start: Start = None) -> dict[str, Any]:
+             start: Start = None, runs: Runs | None = None) -> dict[str, Any]:
     """Trim, cycle-averaged stability and Floquet analysis of one task.
 
     A task with a ``start`` model begins its periodic trim at that model's periodic trim
@@ -199,7 +200,9 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
     wake that blows up; or an iterate that leaves the physical range, see :func:`_why`) is
     recorded as the task's error, so that the study goes on and a resumed run does not retry
     it. ``progress`` receives the stage (trim iteration and residual, stability and Floquet
-    columns)."""
+    columns). ``runs``: how the stability's and the Floquet analysis's independent simulations
+    are evaluated (:data:`~insectdyn.flight.differences.Runs`: on Dask, as tasks of their own,
+    :class:`~insectdyn.study.executor.DaskRuns`); the numbers do not depend on it."""
     speed, n_steps = check_speed(task.speed), task.n_steps
     aero = task.aero_model(model)  # bad options raise here, before any solve
     out: dict[str, Any] = {"speed": speed, "aero": task.aero}
@@ -245,12 +248,12 @@ def run_task(model: InsectModel, task: StudyTask, progress: Progress = no_progre
                 out["error"] += f"; averaged trim neither ({tr.failure})"
                 return out
         stage = "stability"
-        st = stability(model, tr, aero=aero, progress=progress)
+        st = stability(model, tr, aero=aero, progress=progress, runs=runs)
         out["stability"] = st.to_dict()
         if tr.method == "periodic":
             stage = "Floquet analysis"
             out["floquet"] = floquet(model, tr, aero=aero, averaged=st,
-                                     progress=progress).to_dict()
+                                     progress=progress, runs=runs).to_dict()
         if task.lateral:
             out.update(run_lateral(model, task, tr, progress))
     except _FAILED as exc:

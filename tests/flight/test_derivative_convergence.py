@@ -158,3 +158,21 @@ def test_fd_wake_is_checked_and_does_not_change_a_stateless_model(hawkmoth, hove
     a = insectdyn.stability(hawkmoth, hover_point, aero="linbody")
     b = insectdyn.stability(hawkmoth, hover_point, aero="linbody", fd_wake="developed")
     assert np.array_equal(a.derivatives.as_matrix(), b.derivatives.as_matrix())
+
+
+def test_runs_evaluated_elsewhere_give_the_same_derivatives(hawkmoth, hover_point):
+    """``runs`` (how the 12 runs of the differences are evaluated, e.g. as Dask tasks,
+    tests/study/test_dask.py): given a map that evaluates the points in reverse order, the noisy
+    model's derivatives and their convergence are those of the runs one after the other, to
+    the bit (the order and place of the runs do not enter the numbers)."""
+    calls = []
+
+    def reversed_runs(f, points):
+        calls.append(len(points))
+        return [f(p) for p in points[::-1]][::-1]
+
+    here = insectdyn.stability(hawkmoth, hover_point, aero="noisybody")
+    there = insectdyn.stability(hawkmoth, hover_point, aero="noisybody", runs=reversed_runs)
+    assert calls == [12]
+    assert np.array_equal(here.derivatives.as_matrix(), there.derivatives.as_matrix())
+    assert here.to_dict() == there.to_dict()

@@ -1,6 +1,8 @@
 """Scale-out (issue 13, item 5): the study on a Dask LocalCluster of 2 worker processes gives
 the serial run's results.json byte for byte (and a body task its serial result to round-off,
-although the workers run with one BLAS thread); without Dask, --workers says how to install it."""
+although the workers run with one BLAS thread), a task whose derivative and Floquet runs are
+Dask tasks of their own its numbers byte for byte; without Dask, --workers says how to install
+it."""
 
 import json
 import math
@@ -63,8 +65,20 @@ def test_dask_two_workers_equal_serial(qs_reference, tmp_path, hawkmoth):
         results = summary["tasks"][:2]
         units = run_sensitivity(hawkmoth, tmp_path / "dask_sens", tasks, results, False,
                                 executor)
+        # a task's 12 stability runs and 8 Floquet wingbeats as Dask tasks of their own
+        # (--columns on; auto leaves them in the task with 2 workers): the task's numbers
+        assert executor.columns is False
+        one = reproduce.study_tasks("uvlm", [1.0], quick=True)[0]
+        [(_, alone)] = list(executor.run(hawkmoth, [one], lambda key, stage: None))
+        executor.columns, fanned_stages = True, []
+        [(_, fanned)] = list(executor.run(hawkmoth, [one],
+                                          lambda key, stage: fanned_stages.append(stage)))
     finally:
         executor.close()
+    assert json.dumps(fanned, sort_keys=True) == json.dumps(alone, sort_keys=True)
+    assert alone["trim"]["converged"] and "floquet" in alone
+    assert {"stability columns: 12 runs at once",
+            "Floquet columns: 8 wingbeats at once"} <= set(fanned_stages)
     # the body task's numbers to 1e-12 of the largest of their section (e.g. stability6):
     # the lateral-longitudinal cross derivatives, zero by symmetry, are round-off (1e-23 N s
     # and below) with other bits in another process (seen: X_p 1.2e-38 there, 8.1e-39 here)
@@ -195,10 +209,13 @@ def test_workers_auto_is_one_per_core_with_dask_else_serial(monkeypatch):
     from insectdyn.study import executor as ex
 
     made = []
-    monkeypatch.setattr(ex, "DaskExecutor", lambda w, s: made.append((w, s)) or "dask")
+    monkeypatch.setattr(ex, "DaskExecutor", lambda w, s, c: made.append((w, s, c)) or "dask")
     monkeypatch.setattr(ex, "available_cores", lambda: 2)
     monkeypatch.setattr(ex, "has_dask", lambda: True)
-    assert ex.make_executor("auto") == "dask" and made == [(2, None)]
+    assert ex.make_executor("auto") == "dask" and made == [(2, None, None)]
+    assert ex.make_executor(2, None, "on") == "dask" and made[-1] == (2, None, True)
+    with pytest.raises(ParameterError, match="--columns: 'sometimes'; allowed: auto, on, off"):
+        ex.make_executor(2, None, "sometimes")
     monkeypatch.setattr(ex, "has_dask", lambda: False)
     assert isinstance(ex.make_executor("auto"), ex.SerialExecutor)
     monkeypatch.setattr(ex, "has_dask", lambda: True)
@@ -206,7 +223,7 @@ def test_workers_auto_is_one_per_core_with_dask_else_serial(monkeypatch):
     assert isinstance(ex.make_executor("auto"), ex.SerialExecutor)
     assert isinstance(ex.make_executor(0), ex.SerialExecutor)
     assert ex.make_executor("auto", "tcp://host:8786") == "dask"
-    assert made[-1] == (None, "tcp://host:8786")
+    assert made[-1] == (None, "tcp://host:8786", None)
     with pytest.raises(ParameterError, match="workers"):
         ex.make_executor(-1)
 
