@@ -88,7 +88,8 @@ def add_parser(sub) -> None:
                    "(dask-jobqueue on HPC)")
     p.add_argument("--columns", choices=("auto", "on", "off"), default="auto",
                    help="on Dask, a task's stability derivatives and Floquet columns as tasks "
-                   "of their own, for idle workers to take: auto (with 3 or more workers), "
+                   "of their own, for idle workers to take: auto (on --scheduler's cluster or 3 "
+                   "or more --workers), "
                    "on, off; the numbers do not change")
     p.add_argument("--preset", default="default",
                    help="kinematics preset: default (sourced), calibrated (the "

@@ -7,12 +7,14 @@ executor gives the same numbers. Dask workers run one task at a time with
 existing cluster by a worker plugin), so N workers use N cores without oversubscribing them.
 Dask is the optional ``dask`` extra: without it, asking for workers says how to install it.
 
-On a cluster of :data:`FAN_OUT_WORKERS` or more workers (or when asked), a task's stability
-derivatives and Floquet columns run as Dask tasks of their own (:class:`DaskRuns`: the twelve
-tethered runs of the differences, the eight perturbed wingbeats), so that idle workers take
-them. With two workers the study's batch keeps both busy to within seconds of its end, and a
-run shipped to another process costs its model's pickle (8.1 MB ``uvlm``, 18.8 MB
-``uvlm+body``, 0.13-0.14 s to load against 1-3.5 s a run), so they stay in their task there.
+On an existing cluster, or a local one of :data:`FAN_OUT_WORKERS` or more workers (or when
+asked), a task's stability derivatives and Floquet columns run as Dask tasks of their own
+(:class:`DaskRuns`: the twelve tethered runs of the differences, the eight perturbed
+wingbeats), so that idle workers take them: one task alone on 2 workers 0.80-0.85 of its time
+(benchmarks/task_columns.py). With two workers the study's batch keeps both busy to within
+seconds of its end, and a run shipped to another process costs its model's pickle (8.1 MB
+``uvlm``, 18.8 MB ``uvlm+body``, 0.13-0.14 s to load against 1-3.5 s a run): the default
+study took 364 s that way against 357 s, so there the runs stay in their task.
 """
 
 from __future__ import annotations
@@ -160,7 +162,8 @@ class DaskExecutor:
     ``scheduler`` (whose own configuration holds; ``distributed.scheduler.worker-saturation:
     1.0`` in its Dask configuration keeps the study's order there too). ``columns``: whether a
     task's derivative and Floquet runs are Dask tasks of their own (:class:`DaskRuns`); None:
-    with :data:`FAN_OUT_WORKERS` or more workers (module doc)."""
+    on an existing cluster, or a ``LocalCluster`` of :data:`FAN_OUT_WORKERS` or more workers
+    (module doc)."""
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None,
                  columns: bool | None = None) -> None:
@@ -186,8 +189,9 @@ class DaskExecutor:
                                             processes=True, env=dict(WORKER_ENV),
                                             dashboard_address=None)
             self.client = Client(self.cluster)
-        if columns is None:
-            columns = len(self.client.scheduler_info().get("workers", {})) >= FAN_OUT_WORKERS
+        if columns is None:  # an existing cluster may still be scaling up (dask-jobqueue)
+            columns = (scheduler is not None or len(self.client.scheduler_info().get(
+                "workers", {})) >= FAN_OUT_WORKERS)
         self.columns = bool(columns)
 
     def run(self, model: InsectModel, tasks: Sequence[StudyTask], stage: Stage,
