@@ -156,6 +156,13 @@ class ParentResult:
             rejoin()
 
 
+def columns_by_default(scheduler: str | None, workers: int) -> bool:
+    """``--columns auto``: a task's runs as Dask tasks of their own on an existing cluster
+    (which may still be scaling up, as a dask-jobqueue cluster does after it connects) or on a
+    ``LocalCluster`` of :data:`FAN_OUT_WORKERS` or more ``workers`` (module doc)."""
+    return scheduler is not None or workers >= FAN_OUT_WORKERS
+
+
 class DaskExecutor:
     """Tasks on a Dask cluster: a new ``LocalCluster`` of ``workers`` single-threaded worker
     processes (its scheduler at :data:`WORKER_SATURATION`), or the existing cluster at
@@ -189,9 +196,9 @@ class DaskExecutor:
                                             processes=True, env=dict(WORKER_ENV),
                                             dashboard_address=None)
             self.client = Client(self.cluster)
-        if columns is None:  # an existing cluster may still be scaling up (dask-jobqueue)
-            columns = (scheduler is not None or len(self.client.scheduler_info().get(
-                "workers", {})) >= FAN_OUT_WORKERS)
+        if columns is None:
+            columns = columns_by_default(
+                scheduler, len(self.client.scheduler_info().get("workers", {})))
         self.columns = bool(columns)
 
     def run(self, model: InsectModel, tasks: Sequence[StudyTask], stage: Stage,
@@ -335,4 +342,5 @@ def make_executor(workers: int | str | None = None, scheduler: str | None = None
     return DaskExecutor(workers or None, scheduler, COLUMNS[columns])
 
 
-__all__ = ["DaskExecutor", "SerialExecutor", "available_cores", "has_dask", "make_executor"]
+__all__ = ["DaskExecutor", "SerialExecutor", "available_cores", "columns_by_default",
+           "has_dask", "make_executor"]

@@ -216,6 +216,10 @@ def test_workers_auto_is_one_per_core_with_dask_else_serial(monkeypatch):
     assert ex.make_executor(2, None, "on") == "dask" and made[-1] == (2, None, True)
     with pytest.raises(ParameterError, match="--columns: 'sometimes'; allowed: auto, on, off"):
         ex.make_executor(2, None, "sometimes")
+    # --columns auto: a task's runs as Dask tasks on an existing cluster (it may still be
+    # scaling up) or from 3 local workers; with 2 the study's batch keeps both busy
+    assert ex.columns_by_default("tcp://host:8786", 0) and ex.columns_by_default(None, 3)
+    assert not ex.columns_by_default(None, 2)
     monkeypatch.setattr(ex, "has_dask", lambda: False)
     assert isinstance(ex.make_executor("auto"), ex.SerialExecutor)
     monkeypatch.setattr(ex, "has_dask", lambda: True)
