@@ -73,8 +73,12 @@ def test_dask_two_workers_equal_serial(qs_reference, tmp_path, hawkmoth):
         executor.columns, fanned_stages = True, []
         [(_, fanned)] = list(executor.run(hawkmoth, [one],
                                           lambda key, stage: fanned_stages.append(stage)))
+        # a run that fails raises its error in the task, as it would there (no hang)
+        [(_, failed)] = list(executor.run(hawkmoth, [StudyTask("qs", 0.0)],
+                                          lambda key, stage: None, _fan_out_failing))
     finally:
         executor.close()
+    assert failed == {"values": None, "error": "run at 2 failed"}
     assert json.dumps(fanned, sort_keys=True) == json.dumps(alone, sort_keys=True)
     assert alone["trim"]["converged"] and "floquet" in alone
     assert {"stability columns: 12 runs at once",
@@ -140,6 +144,25 @@ def _starts_case():
 def _echo_start(model, task, progress, start=None):
     """A work function that says what it started from (cloudpickle sends it by value)."""
     return {"key": task.key, "start": None if start is None else start["key"]}
+
+
+def _fan_out_failing(model, task, progress, start=None):
+    """A work function whose runs (executor.DaskRuns) fail at one point."""
+    from insectdyn.errors import ConvergenceError
+    from insectdyn.study.executor import DaskRuns
+
+    try:
+        return {"values": DaskRuns()(_fails_at_two, [1.0, 2.0, 3.0]), "error": None}
+    except ConvergenceError as exc:
+        return {"values": None, "error": str(exc)}
+
+
+def _fails_at_two(x):
+    from insectdyn.errors import ConvergenceError
+
+    if x == 2.0:
+        raise ConvergenceError("run at 2 failed")
+    return x
 
 
 def _call_start(model, task, progress, start=None):
