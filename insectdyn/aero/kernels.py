@@ -74,11 +74,13 @@ _FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
 _TINY = 1e-300
 _POINT_BLOCK = 4
 _PARALLEL_WORK = 400_000
-# Sheet calls go parallel only from ~6 ms of work: on a shared machine every parallel region
-# can wait for a descheduled thread, and the solver's small per-step calls (collocation points,
-# ~1e6 interactions) ran slower in parallel than serially (8x12 pair, load 3 on 2 cores: 2.8 s
-# on two threads with them parallel, 2.2 s with only the wake convection parallel).
-_SHEET_PARALLEL_WORK = 4_000_000
+# Sheet calls go parallel only from ~1.5 ms of work: on a shared machine every parallel region
+# can wait for a descheduled thread, and the solver's small per-step calls (collocation points)
+# ran slower in parallel than serially (8x12 pair, load 3 on 2 cores: 2.8 s on two threads with
+# them parallel, 2.2 s with only the wake convection parallel). The same pair on two threads,
+# idle and beside one busy core (fourteenth session; the loads the same to the bit): 4e6
+# 1.64 s / 2.81 s, 1e6 1.46 / 2.78, 3e5 1.38 / 2.92, 1e5 1.37 / 3.12.
+_SHEET_PARALLEL_WORK = 1_000_000
 _INV_4PI = 1.0 / (4.0 * math.pi)
 
 
