@@ -81,6 +81,14 @@ _PARALLEL_WORK = 400_000
 # idle and beside one busy core (fourteenth session; the loads the same to the bit): 4e6
 # 1.64 s / 2.81 s, 1e6 1.46 / 2.78, 3e5 1.38 / 2.92, 1e5 1.37 / 3.12.
 _SHEET_PARALLEL_WORK = 1_000_000
+
+
+def _in_parallel(work: int, threshold: int) -> bool:
+    """Whether a kernel call of ``work`` pairs runs its ``prange`` version: above ``threshold``
+    and with more than one numba thread (a parallel region on one thread, as on a study's Dask
+    worker, is only its overhead: the --quick residual 4 % slower with the sheet threshold at
+    1e6). Both versions compute every row the same way, so the numbers are the same."""
+    return work >= threshold and nb.get_num_threads() > 1
 _INV_4PI = 1.0 / (4.0 * math.pi)
 
 
@@ -196,7 +204,7 @@ def induced_velocity_soa(points, soa, min_core_radius_sq=0.0):
     one thread, which avoids the latency of a parallel region on a busy machine.
     """
     out = np.zeros((points.shape[0], 3))
-    if points.shape[0] * soa.shape[1] >= _PARALLEL_WORK:
+    if _in_parallel(points.shape[0] * soa.shape[1], _PARALLEL_WORK):
         _velocity_parallel(points, soa, float(min_core_radius_sq), out)
     else:
         _velocity_rows(points, soa, float(min_core_radius_sq), out, 0, points.shape[0])
@@ -318,7 +326,7 @@ def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirr
     out = np.empty((points.shape[0], nc * ns))
     args = (points, normals, ring_grid, float(sign), float(core_radius_sq), bool(mirror_y),
             bool(scully), out)
-    if 4 * out.size >= _PARALLEL_WORK:
+    if _in_parallel(4 * out.size, _PARALLEL_WORK):
         _influence_parallel(*args)
     else:
         _influence_rows(*args, 0, points.shape[0])
@@ -604,7 +612,7 @@ def sheet_velocity(points, verts, span, chord, blocks, scully=False):
         return out
     args = (points, verts, span, chord, np.ascontiguousarray(blocks, dtype=np.int64),
             bool(scully), out)
-    if 2 * points.shape[0] * verts.shape[1] >= _SHEET_PARALLEL_WORK:
+    if _in_parallel(2 * points.shape[0] * verts.shape[1], _SHEET_PARALLEL_WORK):
         _sheet_parallel(*args)
     else:
         _sheet_rows(*args, 0, points.shape[0])
