@@ -86,8 +86,9 @@ _SHEET_PARALLEL_WORK = 1_000_000
 def _in_parallel(work: int, threshold: int) -> bool:
     """Whether a kernel call of ``work`` pairs runs its ``prange`` version: above ``threshold``
     and with more than one numba thread (a parallel region on one thread, as on a study's Dask
-    worker, is only its overhead: the --quick residual 4 % slower with the sheet threshold at
-    1e6). Both versions compute every row the same way, so the numbers are the same."""
+    worker, is only its overhead; in a --quick study it was within the machine's noise,
+    benchmarks/README.md). Both versions compute every row the same way, so the numbers are the
+    same."""
     return work >= threshold and nb.get_num_threads() > 1
 _INV_4PI = 1.0 / (4.0 * math.pi)
 
