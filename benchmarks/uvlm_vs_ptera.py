@@ -273,9 +273,11 @@ def ptera_core_fraction(lattice) -> float:
     return PTERA_CORE_FRACTION_OF_MEAN_CHORD * MEAN_CHORD / lattice.mean_panel_chord
 
 
-def uvlm_options(core: str, wake_max_age: float | None, lattice, loads: str = "bernoulli"):
-    """UVLMOptions with Ptera's core constants (core='ptera') or insectdyn's defaults, and the
-    load method ``loads`` ("bernoulli" or "kutta_joukowski", Ptera's leg forces).
+def uvlm_options(core: str, wake_max_age: float | None, lattice, loads: str = "bernoulli",
+                 wake_precision: str = "double"):
+    """UVLMOptions with Ptera's core constants (core='ptera') or insectdyn's defaults, the
+    load method ``loads`` ("bernoulli" or "kutta_joukowski", Ptera's leg forces) and the
+    precision of the wake's convection (``wake_precision``, "double" or "single").
 
     'ptera': Scully core profile, initial wake core radius r_c0 = 5.4e-4 m, growth
     rc^2 = r_c0^2 + 4 a_L (nu + a_1 |Gamma|) age with a_L = 1.25643, a_1 = 1e-4; bound rings
@@ -287,6 +289,8 @@ def uvlm_options(core: str, wake_max_age: float | None, lattice, loads: str = "b
 
     kwargs: dict = {"rho": RHO, "nu": NU, "free_wake": True, "wake_max_age": wake_max_age,
                     "load_method": loads}
+    if wake_precision != "double":
+        kwargs["wake_precision"] = wake_precision
     if core == "ptera":
         fraction = ptera_core_fraction(lattice)
         # Bound rings keep insectdyn's guard core (not Ptera's r_c0): Ptera's 5.4e-4 m is
@@ -348,6 +352,7 @@ def run_insectdyn(
     symmetry: bool = False,
     repeat: int = 3,
     loads: str = "bernoulli",
+    wake_precision: str = "double",
 ) -> dict:
     """Warm numba up (timed apart), then time ``repeat`` insectdyn runs of the case; the
     median is reported (the machine is shared: the minimum and all times are kept too).
@@ -371,7 +376,7 @@ def run_insectdyn(
     # Keep rings whose older edge is at most wake_cycles periods old: wake_cycles x
     # steps_per_cycle rows, as Ptera's max_wake_rows (half a step of slack for rounding).
     wake_max_age = None if wake_cycles is None else (wake_cycles * steps_per_cycle + 0.5) * dt_s
-    options = uvlm_options(core, wake_max_age, lattices[0], loads)
+    options = uvlm_options(core, wake_max_age, lattices[0], loads, wake_precision)
     kwargs = {"freestream": tuple(freestream()), "options": options, "symmetry": use_symmetry}
 
     t0 = time.perf_counter()
@@ -399,6 +404,7 @@ def run_insectdyn(
         "case": case.name,
         "core": core,
         "loads": loads,
+        "wake_precision": wake_precision,
         "symmetry": use_symmetry,
         "options": repr(options),
         "core_model_gaps": core_model_gaps() if core == "ptera" else [],
@@ -515,6 +521,7 @@ def summarise(case: Case, args, ptera: dict, runs: list[dict], kin_error: float)
         else "free, no truncation",
         "core": args.core,
         "loads": args.loads,
+        "wake_precision": args.wake_precision,
         "kinematics_max_corner_error_m": kin_error,
         "angular_velocity_max_error_rad_s": check_angular_velocity(case, args.steps_per_cycle),
         "insectdyn_source_sha1": insectdyn_source_digest(),
@@ -547,7 +554,7 @@ def print_table(record: dict) -> None:
     print(
         f"case {record['case']}: {record['cycles']} cycles x {record['steps_per_cycle']} "
         f"steps, wake {record['wake']}, insectdyn core = {record['core']}, "
-        f"loads = {record['loads']}"
+        f"loads = {record['loads']}, wake convection in {record['wake_precision']} precision"
     )
     print(
         "machine shared with other jobs: 1-min load average around the Ptera run "
@@ -654,6 +661,12 @@ def main(argv: list[str] | None = None) -> int:
         "Kutta-Joukowski forces on every vortex leg (Ptera's method)",
     )
     parser.add_argument(
+        "--wake-precision",
+        choices=("double", "single"),
+        default="double",
+        help="precision of insectdyn's free-wake convection (UVLMOptions.wake_precision)",
+    )
+    parser.add_argument(
         "--threads",
         type=int,
         default=None,
@@ -679,7 +692,7 @@ def main(argv: list[str] | None = None) -> int:
     common = (case, args.cycles, args.steps_per_cycle, wake_cycles, args.core)
     # Headline: both wings as lattices, numba's threads.  Then one thread (Ptera's kernels
     # run on one on this machine), then the symmetry image instead of the second lattice.
-    more = {"repeat": args.repeat, "loads": args.loads}
+    more = {"repeat": args.repeat, "loads": args.loads, "wake_precision": args.wake_precision}
     runs = [run_insectdyn(*common, args.threads, **more)]
     if runs[0]["threads"] > 1:
         runs.append(run_insectdyn(*common, 1, **more))
@@ -696,6 +709,7 @@ def main(argv: list[str] | None = None) -> int:
             + (f"trunc{wake_cycles}" if wake_cycles else "full")
             + f"_core-{args.core}"
             + ("_loads-kj" if args.loads == "kutta_joukowski" else "")
+            + ("_wake-single" if args.wake_precision == "single" else "")
         )
         save(record, key)
     return 0

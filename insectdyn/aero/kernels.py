@@ -72,6 +72,7 @@ SOA_ROWS = 9
 # error_model="numpy": IEEE division (inf/NaN, no Python ZeroDivisionError branch in the loops).
 _FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
 _TINY = 1e-300
+_TINY_SINGLE = 1e-37
 _POINT_BLOCK = 4
 _PARALLEL_WORK = 400_000
 # Sheet calls go parallel only from ~1.5 ms of work: on a shared machine every parallel region
@@ -505,7 +506,8 @@ def _write_vertex_leg(vertices, ra, ja, rb, jb, g4pi, rc2, ysign, scully, legs, 
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH, inline="always")
-def _vertex_leg(r1x, r1y, r1z, n1, r2x, r2y, r2z, n2, g4pi, core, r0x, r0y, r0z, scully):
+def _vertex_leg(r1x, r1y, r1z, n1, r2x, r2y, r2z, n2, g4pi, core, r0x, r0y, r0z, scully,
+                tiny):
     """Cored leg velocity from the vertex offsets r1 = P - A, r2 = P - B, their lengths n1,
     n2, and r0 = B - A (exact, from the vertices)::
 
@@ -520,12 +522,12 @@ def _vertex_leg(r1x, r1y, r1z, n1, r2x, r2y, r2z, n2, g4pi, core, r0x, r0y, r0z,
     d1 = r0x * r1x + r0y * r1y + r0z * r1z
     d2 = r0x * r2x + r0y * r2y + r0z * r2z
     den = c2 + core if scully else math.sqrt(c2 * c2 + core)
-    f = g4pi * (d1 * n2 - d2 * n1) / max(n1 * n2 * den, _TINY)
+    f = g4pi * (d1 * n2 - d2 * n1) / max(n1 * n2 * den, tiny)
     return f * cx, f * cy, f * cz
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
-def _sum_legs(rx, ry, rz, rn, legs, k0, k1, w, scully):
+def _sum_legs(rx, ry, rz, rn, legs, k0, k1, w, scully, tiny):
     """Sum of the legs k -> k+w for k in [k0, k1).  The arrays are sliced so that the loop
     indices are non-negative loop counters (an offset index ``k + w`` defeats the wrap-around
     analysis and turns the loads into gathers); one loop per core profile keeps the branch
@@ -535,20 +537,18 @@ def _sum_legs(rx, ry, rz, rn, legs, k0, k1, w, scully):
     bx, by, bz, bn = rx[k0 + w:k1 + w], ry[k0 + w:k1 + w], rz[k0 + w:k1 + w], rn[k0 + w:k1 + w]
     g, c = legs[0, k0:k1], legs[1, k0:k1]
     r0x, r0y, r0z = legs[2, k0:k1], legs[3, k0:k1], legs[4, k0:k1]
-    ux = 0.0
-    uy = 0.0
-    uz = 0.0
+    ux = uy = uz = tiny - tiny  # a zero of the legs' precision: the sum vectorises in it
     if scully:
         for k in range(n):
             vx, vy, vz = _vertex_leg(ax[k], ay[k], az[k], an[k], bx[k], by[k], bz[k], bn[k],
-                                     g[k], c[k], r0x[k], r0y[k], r0z[k], True)
+                                     g[k], c[k], r0x[k], r0y[k], r0z[k], True, tiny)
             ux += vx
             uy += vy
             uz += vz
     else:
         for k in range(n):
             vx, vy, vz = _vertex_leg(ax[k], ay[k], az[k], an[k], bx[k], by[k], bz[k], bn[k],
-                                     g[k], c[k], r0x[k], r0y[k], r0z[k], False)
+                                     g[k], c[k], r0x[k], r0y[k], r0z[k], False, tiny)
             ux += vx
             uy += vy
             uz += vz
@@ -556,13 +556,13 @@ def _sum_legs(rx, ry, rz, rn, legs, k0, k1, w, scully):
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
-def _sheet_rows(points, verts, span, chord, blocks, scully, out, i0, i1):
+def _sheet_rows(points, verts, span, chord, blocks, scully, tiny, out, i0, i1):
     """Rows i0..i1-1 of :func:`sheet_velocity`."""
     nv = verts.shape[1]
-    rx = np.empty(nv)
-    ry = np.empty(nv)
-    rz = np.empty(nv)
-    rn = np.empty(nv)
+    rx = np.empty(nv, span.dtype)
+    ry = np.empty(nv, span.dtype)
+    rz = np.empty(nv, span.dtype)
+    rn = np.empty(nv, span.dtype)
     vx = verts[0]
     vy = verts[1]
     vz = verts[2]
@@ -578,10 +578,11 @@ def _sheet_rows(points, verts, span, chord, blocks, scully, out, i0, i1):
             ry[v] = ey
             rz[v] = ez
             rn[v] = math.sqrt(ex * ex + ey * ey + ez * ez)
-        ux, uy, uz = _sum_legs(rx, ry, rz, rn, span, 0, nv - 1, 1, scully)
+        sx, sy, sz = _sum_legs(rx, ry, rz, rn, span, 0, nv - 1, 1, scully, tiny)
+        ux, uy, uz = np.float64(sx), np.float64(sy), np.float64(sz)
         for b in range(blocks.shape[0]):
             wx, wy, wz = _sum_legs(rx, ry, rz, rn, chord, blocks[b, 0],
-                                   blocks[b, 1] - blocks[b, 2], blocks[b, 2], scully)
+                                   blocks[b, 1] - blocks[b, 2], blocks[b, 2], scully, tiny)
             ux += wx
             uy += wy
             uz += wz
@@ -591,11 +592,11 @@ def _sheet_rows(points, verts, span, chord, blocks, scully, out, i0, i1):
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
-def _sheet_parallel(points, verts, span, chord, blocks, scully, out):
+def _sheet_parallel(points, verts, span, chord, blocks, scully, tiny, out):
     npts = points.shape[0]
     nblocks = (npts + _POINT_BLOCK - 1) // _POINT_BLOCK
     for b in nb.prange(nblocks):
-        _sheet_rows(points, verts, span, chord, blocks, scully, out, b * _POINT_BLOCK,
+        _sheet_rows(points, verts, span, chord, blocks, scully, tiny, out, b * _POINT_BLOCK,
                     min(npts, (b + 1) * _POINT_BLOCK))
 
 
@@ -611,8 +612,9 @@ def sheet_velocity(points, verts, span, chord, blocks, scully=False):
     out = np.zeros((points.shape[0], 3))
     if points.shape[0] == 0 or verts.shape[1] == 0:
         return out
+    tiny = _TINY if span.dtype == np.float64 else span.dtype.type(_TINY_SINGLE)
     args = (points, verts, span, chord, np.ascontiguousarray(blocks, dtype=np.int64),
-            bool(scully), out)
+            bool(scully), tiny, out)
     if _in_parallel(2 * points.shape[0] * verts.shape[1], _SHEET_PARALLEL_WORK):
         _sheet_parallel(*args)
     else:

@@ -226,6 +226,37 @@ def test_vertex_sheet_kernel_equals_ring_by_ring_reference(scully):
     assert _rel_err(u_par[::1000], u) < REL
 
 
+@pytest.mark.parametrize("scully", [False, True])
+def test_single_precision_legs_match_double(scully):
+    """The float32 leg sum (UVLMOptions.wake_precision="single"): the same velocities as the
+    float64 one to ~1e-6 relative, finite (zero) on a vertex, serial equal to parallel."""
+    rng = np.random.default_rng(9)
+    sheets = [_random_sheet(rng, 30, 8, 0.0), _random_sheet(rng, 20, 8, 0.1)]
+    nv = sum(kernels.sheet_vertex_count(*g.shape) for _, g in sheets)
+    verts = np.empty((3, nv))
+    legs = {dt: (np.empty((kernels.LEG_ROWS, nv), dt), np.empty((kernels.LEG_ROWS, nv), dt))
+            for dt in (np.float64, np.float32)}
+    for span, chord in legs.values():
+        blocks, v0 = [], 0
+        for v, gam in sheets:
+            nr = gam.shape[0]
+            v1 = kernels.pack_sheet_vertices(v, gam, 1.0, np.linspace(0, 0.1, nr + 1), 1e-3,
+                                             1e-3, 1e2, 1e-4, 1e-4, False, scully, verts, span,
+                                             chord, v0)
+            blocks.append((v0, v1, gam.shape[1] + 1))
+            v0 = v1
+    blocks = np.array(blocks)
+    pts = np.concatenate([verts.T, rng.normal(size=(50, 3))])  # every vertex and elsewhere
+    u64 = kernels.sheet_velocity(pts, verts, *legs[np.float64], blocks, scully)
+    u32 = kernels.sheet_velocity(pts, verts, *legs[np.float32], blocks, scully)
+    assert np.all(np.isfinite(u32))
+    assert _rel_err(u32, u64) < 1e-5
+    big = np.repeat(pts, 40, axis=0)  # the parallel path
+    assert 2 * big.shape[0] * nv >= kernels._SHEET_PARALLEL_WORK
+    u_par = kernels.sheet_velocity(big, verts, *legs[np.float32], blocks, scully)
+    np.testing.assert_array_equal(u_par[::40], u32)
+
+
 def test_vertex_sheet_kernel_matches_segment_block():
     """The vertex kernel and the segment block (pack_sheet_segments) carry the same legs and
     core radii (with core growth): same velocities up to round-off."""

@@ -192,6 +192,24 @@ def test_hover_with_wing_flip_lifts_in_both_half_strokes():
     assert mean.n_samples == nper
 
 
+def test_single_precision_wake_convection_keeps_the_loads():
+    """UVLMOptions.wake_precision="single" (the free wake convected by float32 leg sums):
+    two hover wingbeats of the hawkmoth wing give the double-precision forces within 1e-6 of
+    the peak force and the same wake to 1e-5 of its length (measured 1.9e-8 and 5.5e-7)."""
+    lat = hawkmoth_wing(4, 6)
+    nper = 20
+    dt = 1.0 / (26.0 * nper)
+    runs = {}
+    for precision in ("double", "single"):
+        solver = UVLMSolver([lat], UVLMOptions(wake_precision=precision))
+        forces = [solver.step(k * dt, [hover_pose(k * dt, hinge=(0.0, 0.0, 0.0))], dt).force
+                  for k in range(2 * nper)]
+        runs[precision] = (np.array(forces), solver.wake_segments()[0])
+    (f64, w64), (f32, w32) = runs["double"], runs["single"]
+    assert np.abs(f32 - f64).max() < 1e-6 * np.abs(f64).max()
+    assert np.abs(w32 - w64).max() < 1e-5 * np.ptp(w64[..., 0])
+
+
 def test_wake_truncation_keeps_the_wake_size_flat():
     lat = small_wing()
     nper = 16
@@ -328,7 +346,8 @@ def test_step_argument_checks():
      ("bound_core_fraction", 0.5), ("squire_a1", -1e-4), ("wake_max_age", 0.0),
      ("min_shed_ratio", 20.0), ("shed_offset_fraction", 1.5),
      ("wake_smoothing_fraction", -0.1), ("max_induced_speed_ratio", 1.0),
-     ("prescribed_wake_velocity", (0.0, np.nan, 0.0)), ("lev_suction", 1)],
+     ("prescribed_wake_velocity", (0.0, np.nan, 0.0)), ("lev_suction", 1),
+     ("wake_precision", "half")],
 )
 def test_options_validation_names_field(field, value):
     with pytest.raises(ParameterError, match=field):

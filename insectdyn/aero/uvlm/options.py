@@ -15,12 +15,14 @@ from insectdyn.validation import (
     require_range,
 )
 
-__all__ = ["CORE_PROFILES", "LOAD_METHODS", "UVLMOptions"]
+__all__ = ["CORE_PROFILES", "LOAD_METHODS", "UVLMOptions", "WAKE_PRECISIONS"]
 
 #: Velocity profiles of a vortex core (:attr:`UVLMOptions.core_profile`).
 CORE_PROFILES = ("vatistas2", "scully")
 #: Load formulations (:attr:`UVLMOptions.load_method`).
 LOAD_METHODS = ("bernoulli", "kutta_joukowski")
+#: Floating-point precisions of the wake's self-convection (:attr:`UVLMOptions.wake_precision`).
+WAKE_PRECISIONS = ("double", "single")
 
 
 @dataclass
@@ -78,6 +80,12 @@ class UVLMOptions:
             lattice cannot represent: without it the circulation spikes when a collocation
             point meets an image leg (docs/validation/uvlm.md, sec. 7).  Not for wings whose
             root lies on the symmetry plane: there the image root leg must cancel the own one.
+        wake_precision: "double" (default) or "single": the velocity that convects the free
+            wake (every sheet at every wake vertex, the solver's largest cost) summed leg by
+            leg in float32 (the vertex positions, the sum over sheets and everything else in
+            float64); 1.7x faster kernel, velocities within ~1e-6 relative
+            (docs/validation/uvlm.md).  The wing's influence coefficients, its wake-induced
+            normal-wash and the loads stay in double precision.
     """
 
     rho: float = 1.225
@@ -98,6 +106,7 @@ class UVLMOptions:
     core_profile: str = "vatistas2"
     load_method: str = "bernoulli"
     cross_core_fraction: float = 0.0
+    wake_precision: str = "double"
 
     def __post_init__(self) -> None:
         def field(name: str) -> str:
@@ -131,6 +140,7 @@ class UVLMOptions:
         require_bool(field("free_wake"), self.free_wake)
         require_bool(field("lev_suction"), self.lev_suction)
         require_choice(field("load_method"), self.load_method, LOAD_METHODS)
+        require_choice(field("wake_precision"), self.wake_precision, WAKE_PRECISIONS)
         if self.load_method == "kutta_joukowski" and self.lev_suction:
             raise ParameterError(
                 "UVLMOptions.lev_suction must be False with load_method='kutta_joukowski': the "

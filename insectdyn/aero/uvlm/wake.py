@@ -64,7 +64,8 @@ def _pack_vertices(surfaces: Sequence[_Surface], kinds: Sequence[str], t: float,
     """Vertex blocks of the bound sheets and/or wakes (``kinds`` from "bound", "wake") of all
     surfaces, plus their mirror images: the same legs, strengths and cores as :func:`_pack`
     (``convect``: cores for evaluation at wake vertices, floored by Krasny's smoothing;
-    ``core0`` overrides the wake's initial core), evaluated per vertex.  ``target``: the index
+    ``core0`` overrides the wake's initial core), evaluated per vertex; the convection legs in
+    float32 with ``UVLMOptions.wake_precision="single"``.  ``target``: the index
     of the surface whose points will see the sheets; every other surface and every image gets
     its cross core (``UVLMOptions.cross_core_fraction``) as a floor."""
     growth = 4.0 * options.lamb_oseen_a * options.nu
@@ -79,8 +80,9 @@ def _pack_vertices(surfaces: Sequence[_Surface], kinds: Sequence[str], t: float,
     nv = sum(kernels.sheet_vertex_count(rows, s.ns) for _, _, s, rows in items)
     nv *= 2 if symmetry else 1
     verts = np.empty((3, nv))
-    span = np.empty((kernels.LEG_ROWS, nv))
-    chord = np.empty((kernels.LEG_ROWS, nv))
+    legs = np.float32 if convect and options.wake_precision == "single" else np.float64
+    span = np.empty((kernels.LEG_ROWS, nv), dtype=legs)
+    chord = np.empty((kernels.LEG_ROWS, nv), dtype=legs)
     blocks = np.empty((len(items) * (2 if symmetry else 1), 3), dtype=np.int64)
     v0 = 0
     b = 0
