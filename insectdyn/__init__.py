@@ -21,7 +21,7 @@ from insectdyn.model import InsectModel, load_model, load_parameters, write_urdf
 if TYPE_CHECKING:
     from insectdyn.flight.simulate import Trajectory
 
-__version__ = "0.2.3"
+__version__ = "0.2.4"
 
 __all__ = [
     "BodyState",
