@@ -15,8 +15,10 @@ $(BIN)/insectdyn: pyproject.toml
 reproduce: $(BIN)/insectdyn
 	$(BIN)/insectdyn reproduce --workers auto --out $(OUT)
 
+# one pytest worker per core (pytest-xdist), each test file on one worker (its module fixtures
+# computed once)
 test: $(BIN)/insectdyn
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --dist loadfile
 
 lint: $(BIN)/insectdyn
 	$(BIN)/ruff check insectdyn tests benchmarks
