@@ -72,7 +72,8 @@ SOA_ROWS = 9
 # error_model="numpy": IEEE division (inf/NaN, no Python ZeroDivisionError branch in the loops).
 _FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
 _TINY = 1e-300
-_TINY_SINGLE = 1e-37
+_TINY_SINGLE = 1e-37  # the floor in float32 (smallest normal 1.2e-38)
+_INV_4PI = 1.0 / (4.0 * math.pi)
 _POINT_BLOCK = 4
 _PARALLEL_WORK = 400_000
 # Sheet calls go parallel only from ~1.5 ms of work: on a shared machine every parallel region
@@ -91,7 +92,6 @@ def _in_parallel(work: int, threshold: int) -> bool:
     benchmarks/README.md). Both versions compute every row the same way, so the numbers are the
     same."""
     return work >= threshold and nb.get_num_threads() > 1
-_INV_4PI = 1.0 / (4.0 * math.pi)
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH, inline="always")

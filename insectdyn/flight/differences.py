@@ -36,6 +36,22 @@ points]``, in order, computed anywhere (e.g. as Dask tasks of their own,
 :mod:`insectdyn.study.executor`); ``f`` and the points must then pickle. None: one after the
 other, here."""
 
+def evaluate_runs(f: Callable[[np.ndarray], np.ndarray], points: Sequence[np.ndarray],
+                  runs: Runs | None, progress: Callable[[str], None], per_column: int,
+                  column: Callable[[int], str], together: str) -> list[np.ndarray]:
+    """``[f(p) for p in points]``: here, one after the other, with ``progress(column(k))``
+    before the k-th group of ``per_column`` points, or all at once by ``runs`` (:data:`Runs`)
+    after ``progress(together)``; the same numbers either way."""
+    if runs is not None:
+        progress(together)
+        return list(runs(f, points))
+    values = []
+    for k in range(0, len(points), per_column):
+        progress(column(k // per_column))
+        values.extend(f(p) for p in points[k:k + per_column])
+    return values
+
+
 RTOL = 0.05
 """Relative tolerance of |D⁺(h) − D⁺(2h)|: 5 % of the derivative (a smooth mean is O(h²) ≈ 1e-8
 apart at the default step, so any disagreement above round-off is a symptom, not truncation)."""
@@ -104,15 +120,12 @@ def central_differences(mean: Callable[[np.ndarray], np.ndarray], h: np.ndarray,
     length ``len(h)``) at the steps ``h`` and ``2h`` per column; 4 evaluations per column, one
     after the other or all at once by ``runs`` (:data:`Runs`), the same numbers."""
     n = len(h)
-    points = [c * h[j] * np.eye(n)[j] for j in range(n) for c in (1.0, -1.0, 2.0, -2.0)]
-    if runs is None:
-        values = []
-        for j, label in enumerate(labels):
-            progress(f"stability column {j + 1}/{n} ({label}, central differences)")
-            values.extend(mean(p) for p in points[4 * j:4 * j + 4])
-    else:
-        progress(f"stability columns: {len(points)} runs at once")
-        values = list(runs(mean, points))
+    e = np.diag(h)
+    points = [c * e[j] for j in range(n) for c in (1.0, -1.0, 2.0, -2.0)]
+    values = evaluate_runs(
+        mean, points, runs, progress, 4,
+        lambda j: f"stability column {j + 1}/{n} ({labels[j]}, central differences)",
+        f"stability columns: {len(points)} runs at once")
     w = np.asarray(values, float).reshape(n, 4, -1)
     cols_h = (w[:, 0] - w[:, 1]) / (2 * h[:, None])
     cols_2h = (w[:, 2] - w[:, 3]) / (4 * h[:, None])

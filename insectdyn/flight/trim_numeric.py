@@ -52,7 +52,7 @@ from insectdyn.dynamics.state import BodyState, PlanarState
 from insectdyn.errors import ConvergenceError, ParameterError, StepRejected
 from insectdyn.flight.averaging import reference_scales, tethered_average
 from insectdyn.flight.casadi_trim import trim_casadi
-from insectdyn.flight.differences import Runs
+from insectdyn.flight.differences import Runs, evaluate_runs
 from insectdyn.flight.results import (
     FloquetResult,
     Progress,
@@ -335,14 +335,9 @@ def floquet_numeric(model: InsectModel, trim_result: TrimResult, aero: str | Aer
 
     h = rel_step * np.maximum(1.0, np.abs(z_ref))
     points = [z_ref + c * e for e in np.diag(h) for c in (1.0, -1.0)]
-    if runs is None:
-        ends = []
-        for k in range(len(h)):
-            progress(f"Floquet column {k + 1}/{len(h)} (central differences)")
-            ends.extend(one_wingbeat(p) for p in points[2 * k:2 * k + 2])
-    else:
-        progress(f"Floquet columns: {len(points)} wingbeats at once")
-        ends = list(runs(one_wingbeat, points))
+    ends = evaluate_runs(one_wingbeat, points, runs, progress, 2,
+                         lambda k: f"Floquet column {k + 1}/{len(h)} (central differences)",
+                         f"Floquet columns: {len(points)} wingbeats at once")
     cols = [(ends[2 * k] - ends[2 * k + 1]) / (2 * hh) for k, hh in enumerate(h)]
     aero_model.restore(developed)  # leave the model in the developed wake it was given
     return floquet_result(tr.speed, aero_model.name, np.column_stack(cols), averaged)
