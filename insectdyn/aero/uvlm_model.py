@@ -36,8 +36,9 @@ from insectdyn.validation import require_int_range
 
 _MIRROR = np.diag([1.0, -1.0, 1.0])
 _PLANE_TOL = 1e-9  # m and rad: how far from the symmetry plane the half model tolerates
-# m: a body farther than this from the start has run away (a wingbeat covers < 0.2 m at the
-# study's speeds; the trial point that met the plane check had gone 1.2e9 m)
+# m, and m/s or rad/s: a body farther than this from the start, or faster, has run away (a
+# wingbeat covers < 0.2 m at the study's speeds; the trial points that met the plane check had
+# gone 1.2e9 m, or 424 m at 7.7e6 m/s, where the mirrored wings' roundoff had grown to 9e-9)
 _DIVERGED = 1e3
 
 
@@ -129,12 +130,15 @@ class UVLMAero(AeroModel):
                           vel.linear.copy()))
         return poses
 
-    def _check_plane(self, q: np.ndarray) -> None:
-        if not np.all(np.isfinite(q[:7])) or np.max(np.abs(q[:3])) > _DIVERGED:
-            # a trial point of a solver whose free flight ran away: rounding of a huge
-            # position is no symmetry breaking, and the point is a bad one, not bad input
+    def _check_plane(self, q: np.ndarray, v: np.ndarray) -> None:
+        size = max(np.max(np.abs(q[:3])), np.max(np.abs(v[:6])))
+        if not (np.all(np.isfinite(q[:7])) and np.all(np.isfinite(v[:6]))) or size > _DIVERGED:
+            # a trial point of a solver whose free flight ran away: the rounding of a huge
+            # position or speed is no symmetry breaking, and the point is a bad one, not bad
+            # input
             raise StepRejected(f"uvlm: the body's free flight diverged (position "
-                               f"{np.max(np.abs(q[:3])):.3g} m)")
+                               f"{np.max(np.abs(q[:3])):.3g} m, velocity "
+                               f"{np.max(np.abs(v[:6])):.3g} m/s or rad/s)")
         R = pin.Quaternion(q[3:7]).toRotationMatrix()
         off = max(abs(q[1]), abs(R[1, 0]), abs(R[1, 2]), abs(R[0, 1]), abs(R[2, 1]))
         if off > _PLANE_TOL:
@@ -143,7 +147,7 @@ class UVLMAero(AeroModel):
 
     def commit(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         if self.half_model:
-            self._check_plane(q)
+            self._check_plane(q, v)
         dt = self.dt_first if self._t_last is None else t - self._t_last
         loads = self.solver.step(t, self._poses(q, v), dt)
         self._t_prev, self._wrench_prev = self._t_last, self._wrench

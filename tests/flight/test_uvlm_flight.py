@@ -53,19 +53,24 @@ def test_half_model_refuses_lateral_motion(hawkmoth, qs_trim):
 
 
 def test_half_model_takes_a_runaway_flight_for_a_rejected_step(hawkmoth):
-    """A solver's trial point whose free flight ran away (seen: 1.2e9 m) is a rejected step
-    (the solvers back off), not bad input: the plane check must not call its rounding a
-    symmetry breaking."""
+    """A solver's trial point whose free flight ran away (seen: 1.2e9 m; and 424 m at
+    7.7e6 m/s with a lateral offset of 9e-9 grown from the mirrored wings' roundoff, in the
+    continuation of the 2 m/s ``uvlm`` orbit to 3 m/s) is a rejected step (the solvers back
+    off), not bad input: the plane check must not call its rounding a symmetry breaking."""
     from insectdyn.errors import StepRejected
 
     aero = UVLMAero(nc=2, ns=4).bind(hawkmoth)
-    q = np.r_[1.2e9, 1e-6, 0.0, 0.0, 0.0, 0.0, 1.0]
+    still, v_fast = np.zeros(6), np.r_[7.7e6, 0.0, 0.0, 0.0, 0.0, 0.0]
     with pytest.raises(StepRejected, match="diverged"):
-        aero._check_plane(q)
+        aero._check_plane(np.r_[1.2e9, 1e-6, 0.0, 0.0, 0.0, 0.0, 1.0], still)
     with pytest.raises(StepRejected, match="diverged"):
-        aero._check_plane(np.r_[np.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+        aero._check_plane(np.r_[424.0, 9e-9, 0.0, 0.0, 0.0, 0.0, 1.0], v_fast)
+    with pytest.raises(StepRejected, match="diverged"):
+        aero._check_plane(np.r_[np.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], still)
+    with pytest.raises(StepRejected, match="diverged"):
+        aero._check_plane(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], np.r_[np.nan, 0, 0, 0, 0, 0])
     with pytest.raises(ParameterError, match="symmetry plane"):  # a real lateral offset
-        aero._check_plane(np.r_[0.1, 1e-6, 0.0, 0.0, 0.0, 0.0, 1.0])
+        aero._check_plane(np.r_[0.1, 1e-6, 0.0, 0.0, 0.0, 0.0, 1.0], np.r_[3.0, 0, 0, 0, 0, 0])
 
 
 def test_a_trim_of_another_speed_starts_a_trim_only_in_this_speeds_kinematics(hawkmoth,
