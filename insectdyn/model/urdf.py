@@ -17,7 +17,10 @@ symmetric motion.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.sax.saxutils import escape
@@ -325,12 +328,19 @@ def load_model(path: str | Path | None = None,
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"URDF {path}: not found")
-    try:
-        model, collision, visual = pin.buildModelsFromUrdf(
-            str(path), str(path.parent), pin.JointModelFreeFlyer()
-        )
-    except (RuntimeError, ValueError) as exc:
-        raise ParameterError(f"URDF {path}: cannot be read ({str(exc).splitlines()[0]})") from None
+    with _native_stderr() as said:
+        try:
+            model, collision, visual = pin.buildModelsFromUrdf(
+                str(path), str(path.parent), pin.JointModelFreeFlyer()
+            )
+        except (RuntimeError, ValueError) as exc:
+            model, why = None, str(exc).splitlines()[0]
+    if model is None:
+        parser = said[0].strip().splitlines()[:1]  # urdfdom's own reason, e.g. the XML error
+        why = "; ".join([why] + [" ".join(parser[0].split())] if parser else [why])
+        raise ParameterError(f"URDF {path}: cannot be read ({why})") from None
+    if said[0]:
+        sys.stderr.write(said[0])  # a warning of the parser on a model that loads
     _check_joints(model, path)
     for i, inertia in enumerate(model.inertias[1:], start=1):
         _check_inertia(path, model.names[i], inertia)
@@ -347,6 +357,25 @@ def load_model(path: str | Path | None = None,
         wing_v_index={k: model.joints[i].idx_v for k, i in ids.items()},
         wing_joint_id=ids,
     )
+
+
+@contextlib.contextmanager
+def _native_stderr():
+    """Capture what native code writes to file descriptor 2 (urdfdom prints its parse errors
+    there, before pinocchio raises): yields a one-item list holding the text afterwards, so
+    that a bad URDF is one line of ours, not the C++ library's lines too."""
+    said = [""]
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        sys.stderr.flush()
+        saved = os.dup(2)
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield said
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            said[0] = tmp.read().decode(errors="replace")
 
 
 def _cached_default(params: InsectParameters) -> Path:

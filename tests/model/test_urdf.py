@@ -83,5 +83,33 @@ def test_urdf_not_found_and_unreadable(tmp_path):
         load_model(tmp_path / "none.urdf")
     p = tmp_path / "x.urdf"
     p.write_text("<robot")
-    with pytest.raises(ParameterError, match="cannot be read"):
-        load_model(p)
+    with pytest.raises(ParameterError, match="cannot be read.*XML_ERROR_PARSING_ELEMENT"):
+        load_model(p)  # urdfdom's reason (printed by the C++ parser) is in the message
+
+
+def test_cli_bad_urdf_is_one_line_with_the_parsers_reason(tmp_path, capfd):
+    """urdfdom writes its parse error to file descriptor 2 itself before pinocchio raises: the
+    CLI's error is still one line (the parser's reason in it), nothing else on stderr."""
+    from insectdyn.cli import main
+
+    p = tmp_path / "x.urdf"
+    p.write_text("<robot")
+    assert main(["info", "--urdf", str(p)]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot be read" in err[0] and "Line number=1" in err[0]
+    assert main(["info"]) == 0  # the good default after it: stderr restored, nothing on it
+    assert capfd.readouterr().err == ""
+
+
+def test_cli_output_into_a_closed_pipe_stops_quietly(tmp_path):
+    """``insectdyn info | head -1``: the reader goes away; the CLI stops with 141 (SIGPIPE),
+    no traceback."""
+    import subprocess
+    import sys
+
+    code = "import sys; from insectdyn.cli import main; sys.exit(main(['info']))"
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()  # nobody reads: the first write (flush) meets a broken pipe
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141 and "Traceback" not in err, err
