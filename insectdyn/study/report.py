@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from insectdyn.aero import available_models, model_class
+from insectdyn.errors import ParameterError
 from insectdyn.model.urdf import InsectModel
 from insectdyn.reference.paper import PAPER_TABLE1, PAPER_TABLE2
 from insectdyn.study.marks import (  # the marks and formats every section shares
@@ -563,6 +564,21 @@ def write_paper_report(model: InsectModel, out: Path,
     return summary
 
 
+def _resolution_words(aero: str, resolution: Mapping[str, Any] | None) -> str:
+    """A model's resolution as a reader wants it: its time steps a wingbeat (the model's
+    default where the run gave none) and the options that differ from the class's defaults."""
+    resolution = resolution or {}
+    steps = resolution.get("n_steps")
+    if steps is None:
+        try:
+            steps = model_class(aero).default_steps_per_wingbeat
+        except ParameterError:  # a model no longer registered when the report is written
+            steps = "default"
+    options = resolution.get("options") or {}
+    return ", ".join([f"{steps} steps a wingbeat"]
+                     + [f"{k} = {v}" for k, v in sorted(options.items())])
+
+
 def _report_markdown(summary: dict[str, Any], members, pairs, t1_md, t2_md, fl_md,
                      quick: bool) -> str:
     speeds = summary["speeds"]
@@ -572,7 +588,8 @@ def _report_markdown(summary: dict[str, Any], members, pairs, t1_md, t2_md, fl_m
              + ", ".join(f"`{a}`" for a in run) + "; resolution: "
              + ("**quick** (coarse, for trying things; not for conclusions)" if quick
                 else "default") + ". "
-             + "; ".join(f"`{a}`: {r}" for a, r in summary["resolution_per_model"].items())
+             + "; ".join(f"`{a}` {_resolution_words(a, r)}"
+                         for a, r in summary["resolution_per_model"].items())
              + ".", ""]
     missing = [f"`{a}` {m['state']}" for a, m in members.items() if m["state"] != "run"]
     if missing:

@@ -97,6 +97,10 @@ def test_quick_study_writes_every_table_and_figure(quick_study):
                     "φ̄ gap and what each input can close inside its range",
                     f"## {CALIBRATED_TITLE}", "**fitted**", "**not measured**"):
         assert section in report, section
+    # each model's resolution in words (steps a wingbeat), not a Python dict
+    head = report.split("\n\n")[1]
+    steps = data["resolution_per_model"]["qs"]["n_steps"]
+    assert f"`qs` {steps} steps a wingbeat" in head and "{" not in head, head
     # the UVLM pair was not run: shown as missing, not faked
     assert data["models"]["uvlm"]["state"].startswith("not run")
     assert "uvlm+body" in data["models"] and data["models"]["uvlm+body"]["tasks"] is None
