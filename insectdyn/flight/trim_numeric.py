@@ -230,7 +230,9 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
     stop when they stall, :data:`~insectdyn.flight.solvers.STALL_FACTOR`). ``warmup`` (default 1
     for a stateful model, 0 for a stateless one): wingbeats flown before the residual's
     wingbeat. ``progress`` is called after every residual
-    evaluation. The recent averaged solves are remembered (:func:`_averaged_solve`): the averaged
+    evaluation. A periodic start that cannot be simulated (its residual raises
+    :class:`~insectdyn.errors.StepRejected`) ends the trim at once with a
+    :class:`~insectdyn.errors.ConvergenceError` that gives the simulation's reason. The recent averaged solves are remembered (:func:`_averaged_solve`): the averaged
     trim asked for after a periodic one with the same inputs (the study's fallback when the
     periodic orbit is not found) costs no simulation."""
     speed = check_speed(speed)
@@ -281,7 +283,8 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
         at_minimum = root.local_minimum
         if root.local_minimum:
             progress(f"trim periodic: a local minimum of the residual ({_size(r)}), no root near")
-        elif not np.max(np.abs(r)) <= tol:
+        elif np.all(np.isfinite(r)) and not np.max(np.abs(r)) <= tol:
+            # (a start that cannot be simulated has nothing to finish: below)
             # fresh difference Jacobians where the Broyden-updated one stalled (module doc); at
             # --quick resolution in hover this finds the orbit the Broyden LM stalled short of
             progress("trim periodic: Broyden LM stalled, finishing with MINPACK LM")
@@ -291,9 +294,16 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
             jac = jac if lm.jacobian is None else lm.jacobian
         kept = None if jac is None else jac / _per_unit(U)[:, None]  # in unscaled rows
         p = z[:3]
-        last, _ = _last_wingbeat(model, _final_kin(kin0, p, f"trim at {speed:g} m/s", r),
-                                 aero_model,
-                                 PlanarState(*z[3:]).body_state(), n_steps, warmup)
+        try:
+            last, _ = _last_wingbeat(model, _final_kin(kin0, p, f"trim at {speed:g} m/s", r),
+                                     aero_model,
+                                     PlanarState(*z[3:]).body_state(), n_steps, warmup)
+        except StepRejected as exc:
+            # the solve keeps only iterates it could simulate, so this is its start, where it
+            # stopped at once (e.g. a lattice whose shedding rule rejects the start)
+            raise ConvergenceError(
+                f"trim at {speed:g} m/s ({aero_model.name}): its start cannot be simulated "
+                f"({exc})") from None
         x0 = _planar(last, 0).body_state()  # re-based at the origin
     residual = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else float("inf")
     kin = _final_kin(kin0, p, f"trim at {speed:g} m/s ({method}, {aero_model.name})", r)

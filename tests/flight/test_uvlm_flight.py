@@ -359,3 +359,24 @@ def test_wingbeat_means_converge_in_the_step_with_the_cross_core(hawkmoth):
     bare = UVLMOptions(lev_suction=True, rho=hawkmoth.params.air_density)
     xb, _ = means(bare).T
     assert (xb[1] - xb[0]) * (xb[2] - xb[1]) < 0 and abs(xb[2] - xb[1]) > 0.03
+
+
+def test_a_start_that_cannot_be_simulated_is_named_as_such(hawkmoth, qs_trim, monkeypatch):
+    """Where no trial point of the periodic solve can be simulated, its start included (seen: a
+    finer lattice whose shedding rule rejects the start), the trim ends in one
+    ConvergenceError that says so, with the simulation's own reason, not in the bare
+    StepRejected of the final re-simulation after the solvers gave up."""
+    from insectdyn.errors import ConvergenceError, StepRejected
+    from insectdyn.flight import trim_numeric as tn_module
+
+    def rejected(*args, **kwargs):
+        raise StepRejected("trailing edge moved 3.1 panel chords in a step (allowed 0.1-2)")
+
+    monkeypatch.setattr(tn_module, "simulate", rejected)  # every free flight of the solve
+    stages = []
+    with pytest.raises(ConvergenceError, match="start cannot be simulated.*trailing edge") as e:
+        trim_numeric(hawkmoth, qs_trim.speed, "qs", initial=qs_trim, warmup=0, n_steps=40,
+                     max_evaluations=30, progress=stages.append)
+    assert not isinstance(e.value, StepRejected)
+    # nothing to finish: no MINPACK solve on the failed start's constant stand-in residual
+    assert not any("MINPACK" in s for s in stages), stages
