@@ -229,10 +229,10 @@ def trim_numeric(model: InsectModel, speed: float, aero: str | AeroModel,
     ``max_evaluations`` bounds the residual evaluations of each solve (a safeguard: the solves
     stop when they stall, :data:`~insectdyn.flight.solvers.STALL_FACTOR`). ``warmup`` (default 1
     for a stateful model, 0 for a stateless one): wingbeats flown before the residual's
-    wingbeat. ``progress`` is called after every residual
-    evaluation. A periodic start that cannot be simulated (its residual raises
-    :class:`~insectdyn.errors.StepRejected`) ends the trim at once with a
-    :class:`~insectdyn.errors.ConvergenceError` that gives the simulation's reason. The recent averaged solves are remembered (:func:`_averaged_solve`): the averaged
+    wingbeat. ``progress`` is called after every residual evaluation. A periodic start that
+    cannot be simulated (its residual raises :class:`~insectdyn.errors.StepRejected`) ends the
+    trim at once with a :class:`~insectdyn.errors.ConvergenceError` that gives the simulation's
+    reason. The recent averaged solves are remembered (:func:`_averaged_solve`): the averaged
     trim asked for after a periodic one with the same inputs (the study's fallback when the
     periodic orbit is not found) costs no simulation."""
     speed = check_speed(speed)
