@@ -321,9 +321,10 @@ def ring_influence_matrix(points, normals, ring_grid, sign, core_radius_sq, mirr
     negated, because vorticity is a pseudovector), Katz & Plotkin sec. 12.3.  ``scully``:
     Scully core profile (Ptera Software's) instead of Vatistas n = 2.
     """
-    points = np.ascontiguousarray(points, dtype=np.float64)
-    normals = np.ascontiguousarray(normals, dtype=np.float64)
-    ring_grid = np.ascontiguousarray(ring_grid, dtype=np.float64)
+    # contiguous and writable: a read-only array (a lattice's frozen geometry) is another numba
+    # type, and the kernel compiled once per combination (three times in a study's task)
+    points, normals, ring_grid = (np.require(a, np.float64, ["C", "W"])
+                                  for a in (points, normals, ring_grid))
     nc, ns = ring_grid.shape[0] - 1, ring_grid.shape[1] - 1
     out = np.empty((points.shape[0], nc * ns))
     args = (points, normals, ring_grid, float(sign), float(core_radius_sq), bool(mirror_y),

@@ -94,7 +94,9 @@ class PanelBody:
                      c(mesh.centroids), c(mesh.areas), c(mesh.diameters))
         # the panels' second area moments, for the velocities' expansion beyond NEAR_FIELD
         self._mom = pk.second_moments(mesh.corners, mesh.n_corners, mesh.centroids)
-        S, D = pk.potential_matrices(c(mesh.centroids), *self._geo, True)
+        # writable points, as every other caller's: a read-only array is another numba type,
+        # and the kernel and its callees would compile twice
+        S, D = pk.potential_matrices(mesh.centroids.copy(), *self._geo, True)
         self._S = S
         self._D = D
         if not np.isfinite(D).all():

@@ -387,12 +387,12 @@ on it)."""
 
 def kernel_warmups(tasks: Sequence[StudyTask]) -> list[StudyTask]:
     """One task per distinct (aerodynamic model, options) of ``tasks`` whose model has no CasADi
-    form (its numba kernels compile at their first call: with an empty cache about 10 s for
-    ``uvlm``, 45-50 s more for ``uvlm+body`` on this project's machines), leaving out a model
-    that another of them starts from (:attr:`StudyTask.start`: the wings of a with-body model,
-    whose kernels its wingbeat compiles too): what :func:`compile_kernels` runs once on one Dask
-    worker before the study's tasks, so that the other workers load numba's cache instead of
-    compiling the same kernels at the same time."""
+    form (its numba kernels compile at their first call: with an empty cache, on one thread,
+    about 6-8 s for ``uvlm``, 37-40 s more for ``uvlm+body``: ``benchmarks/compile_time.py``),
+    leaving out a model that another of them starts from (:attr:`StudyTask.start`: the wings
+    of a with-body model, whose kernels its wingbeat compiles too): what
+    :func:`compile_kernels` runs once on one Dask worker before the study's tasks, so that the
+    other workers load numba's cache instead of compiling the same kernels at the same time."""
     kept: dict[tuple, StudyTask] = {}
     for t in tasks:
         if not model_class(t.aero).has_casadi_form:
