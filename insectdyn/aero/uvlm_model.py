@@ -131,14 +131,14 @@ class UVLMAero(AeroModel):
         return poses
 
     def _check_plane(self, q: np.ndarray, v: np.ndarray) -> None:
-        size = max(np.max(np.abs(q[:3])), np.max(np.abs(v[:6])))
-        if not (np.all(np.isfinite(q[:7])) and np.all(np.isfinite(v[:6]))) or size > _DIVERGED:
+        far, fast = np.max(np.abs(q[:3])), np.max(np.abs(v[:6]))
+        finite = np.all(np.isfinite(q[:7])) and np.all(np.isfinite(v[:6]))
+        if not finite or max(far, fast) > _DIVERGED:
             # a trial point of a solver whose free flight ran away: the rounding of a huge
             # position or speed is no symmetry breaking, and the point is a bad one, not bad
             # input
-            raise StepRejected(f"uvlm: the body's free flight diverged (position "
-                               f"{np.max(np.abs(q[:3])):.3g} m, velocity "
-                               f"{np.max(np.abs(v[:6])):.3g} m/s or rad/s)")
+            raise StepRejected(f"uvlm: the body's free flight diverged (position {far:.3g} m, "
+                               f"velocity {fast:.3g} m/s or rad/s)")
         R = pin.Quaternion(q[3:7]).toRotationMatrix()
         off = max(abs(q[1]), abs(R[1, 0]), abs(R[1, 2]), abs(R[0, 1]), abs(R[2, 1]))
         if off > _PLANE_TOL:

@@ -336,8 +336,9 @@ def load_model(path: str | Path | None = None,
         except (RuntimeError, ValueError) as exc:
             model, why = None, str(exc).splitlines()[0]
     if model is None:
-        parser = said[0].strip().splitlines()[:1]  # urdfdom's own reason, e.g. the XML error
-        why = "; ".join([why] + [" ".join(parser[0].split())] if parser else [why])
+        parser = said[0].strip().splitlines()
+        if parser:  # urdfdom's own reason (its first line), e.g. the XML error
+            why = f"{why}; {' '.join(parser[0].split())}"
         raise ParameterError(f"URDF {path}: cannot be read ({why})") from None
     if said[0]:
         sys.stderr.write(said[0])  # a warning of the parser on a model that loads
