@@ -51,37 +51,50 @@ def forces_vector(model: pin.Model, wrenches: np.ndarray | None) -> pin.StdVec_F
     """Pinocchio external-force vector from an ``(njoints, 6)`` array (local frames)."""
     fext = pin.StdVec_Force()
     if wrenches is None:
-        for _ in range(model.njoints):
-            fext.append(pin.Force.Zero())
+        fext.extend([pin.Force.Zero() for _ in range(model.njoints)])
         return fext
     w = np.asarray(wrenches, dtype=float)
     if w.shape != (model.njoints, 6):
         raise ParameterError(f"external wrenches: shape {w.shape}, need ({model.njoints}, 6)")
-    if not np.all(np.isfinite(w)):
+    if not np.isfinite(w).all():
         bad = int(np.argwhere(~np.isfinite(w))[0, 0])
         raise ParameterError(f"external wrench on joint '{model.names[bad]}' is not finite")
-    for row in w:
-        fext.append(pin.Force(row[:3], row[3:]))
+    # one extend of Force(linear, angular) rows: half the time of an append per joint (called
+    # at every stage of a time step)
+    fext.extend([pin.Force(row) for row in w])
     return fext
+
+
+def base_inertia(model: pin.Model, data: pin.Data, q: np.ndarray,
+                 added_mass: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(M_bb, M_bj) of the module docstring: the composite inertia of the whole insect in the
+    body frame (plus ``added_mass``, if given) and the body-wing block of M. Both depend on the
+    wing joint angles only, not on the body's pose (Pinocchio's CRBA in the local convention),
+    so one evaluation serves every body state at the same wing configuration."""
+    pin.crba(model, data, q)  # fills the upper triangle of data.M and data.Ycrb
+    M_bb = data.Ycrb[1].matrix() if added_mass is None else data.Ycrb[1].matrix() + added_mass
+    return M_bb, data.M[:6, 6:].copy()
 
 
 def hybrid_dynamics(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray,
                     qdd_joints: np.ndarray, wrenches: np.ndarray | None = None,
-                    added_mass: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                    added_mass: np.ndarray | None = None,
+                    inertia: tuple[np.ndarray, np.ndarray] | None = None,
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """Body acceleration ``a_b`` (6, body-local) and wing joint torques ``τ_j``.
 
     ``wrenches``: (njoints, 6) external wrenches in joint-local frames (None: none). Gravity is
     ``model.gravity`` (set it to zero to switch gravity off). ``added_mass``: the body's 6×6
     added mass M_A about the body origin in body axes, added to M_bb (module docstring).
+    ``inertia``: :func:`base_inertia` at this wing configuration, if already known (then
+    ``added_mass`` is in it), else computed here.
     """
     fext = forces_vector(model, wrenches)
     a = np.concatenate([np.zeros(6), qdd_joints])
     tau0 = pin.rnea(model, data, q, v, a, fext).copy()
-    pin.crba(model, data, q)  # fills the upper triangle of data.M and data.Ycrb
-    M = data.M
-    M_bb = data.Ycrb[1].matrix() if added_mass is None else data.Ycrb[1].matrix() + added_mass
+    M_bb, M_bj = base_inertia(model, data, q, added_mass) if inertia is None else inertia
     a_b = -np.linalg.solve(M_bb, tau0[:6])
-    tau_j = tau0[6:] + M[:6, 6:].T @ a_b
+    tau_j = tau0[6:] + M_bj.T @ a_b
     return a_b, tau_j
 
 

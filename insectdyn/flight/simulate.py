@@ -20,7 +20,7 @@ import pinocchio as pin
 from insectdyn.aero.base import AeroModel, resolve_aero
 from insectdyn.aero.frame import AeroFrame
 from insectdyn.dynamics.integrators import integrate_adaptive, integrate_fixed
-from insectdyn.dynamics.multibody import full_state, gravity_model, hybrid_dynamics
+from insectdyn.dynamics.multibody import base_inertia, gravity_model, hybrid_dynamics, wing_arrays
 from insectdyn.dynamics.state import BodyState
 from insectdyn.errors import ParameterError
 from insectdyn.kinematics.wing import WingKinematics
@@ -98,16 +98,55 @@ class _Stepper:
         self.pin_model = gravity_model(model.pin_model, gravity, model.params.gravity)
         self.data = self.pin_model.createData()
         self.added_mass = None if aero is None else aero.added_mass_b()
+        # the latest evaluation at each time: a step's first stage is at an accepted state, so
+        # the record (_record) takes its torques from there instead of evaluating again
+        self.latest: dict[float, tuple] = {}
+        # the wings at the latest few times: an RK4 step evaluates 3 times in 4 stages and a
+        # commit, and the wings and the base inertia depend on the time alone
+        self._wings: dict[float, tuple] = {}
+
+    def _wings_at(self, t: float, q_base: np.ndarray) -> tuple:
+        """(q_j, v_j, q̈_j, base inertia) at ``t`` (:func:`wing_arrays`, :func:`base_inertia`)."""
+        hit = self._wings.get(t)
+        if hit is None:
+            qj, vj, aj = wing_arrays(self.model, self.kin.evaluate(t))
+            inertia = base_inertia(self.pin_model, self.data, np.concatenate([q_base, qj]),
+                                   self.added_mass)
+            if len(self._wings) >= 8:
+                self._wings.pop(next(iter(self._wings)))
+            hit = self._wings[t] = (qj, vj, aj, inertia)
+        return hit
+
+    def state(self, t: float, q_base: np.ndarray, v_base: np.ndarray):
+        """Full q, v and the wing accelerations at ``t`` (:func:`full_state`)."""
+        qj, vj, aj, _ = self._wings_at(t, q_base)
+        return np.concatenate([q_base, qj]), np.concatenate([v_base, vj]), aj
+
+    def torques(self, t: float, q: np.ndarray, v: np.ndarray, qdd: np.ndarray,
+                wrenches: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`hybrid_dynamics` at ``t`` with the base inertia of that time."""
+        inertia = self._wings_at(t, q[:7])[3]
+        return hybrid_dynamics(self.pin_model, self.data, q, v, qdd, wrenches, inertia=inertia)
 
     def evaluate(self, t: float, q_base: np.ndarray, v_base: np.ndarray):
-        q, v, qdd = full_state(self.model, q_base, v_base, self.kin.evaluate(t))
+        q, v, qdd = self.state(t, q_base, v_base)
         wrenches = None
         if self.aero is not None:
             a = np.concatenate([np.zeros(6), qdd])
             wrenches = self.aero.wrenches(t, q, v, a, self.data)
-        a_b, tau = hybrid_dynamics(self.pin_model, self.data, q, v, qdd, wrenches,
-                                   self.added_mass)
+        a_b, tau = self.torques(t, q, v, qdd, wrenches)
+        self.latest[t] = (q_base, v_base, q, v, a_b, tau, wrenches)
         return q, v, a_b, tau, wrenches
+
+    def evaluated(self, t: float, q_base: np.ndarray, v_base: np.ndarray, wrenches=None):
+        """:meth:`evaluate`'s (q, v, tau, wrenches) at this time and body state (and these
+        wrenches, if given) if it was the latest evaluation at ``t``, else None."""
+        hit = self.latest.get(t)
+        if hit is None or not (np.array_equal(hit[0], q_base) and np.array_equal(hit[1], v_base)):
+            return None
+        if wrenches is not None and not (hit[6] is not None and np.array_equal(hit[6], wrenches)):
+            return None
+        return hit[2], hit[3], hit[5], hit[6]
 
     def accel(self, t: float, q_base: np.ndarray, v_base: np.ndarray) -> np.ndarray:
         return self.evaluate(t, q_base, v_base)[2]
@@ -154,7 +193,7 @@ def simulate(model: InsectModel, kinematics: WingKinematics, aero: str | AeroMod
         # a model whose frames are recorded is committed too, so that it knows what to draw
         if aero_model is None or not (aero_model.stateful or record):
             return
-        q, v, qdd = full_state(model, q_b, v_b, kinematics.evaluate(t))
+        q, v, qdd = stepper.state(t, q_b, v_b)
         if advance:
             aero_model.commit(t, q, v)
         if aero_model.stateful:
@@ -184,11 +223,14 @@ def _record(stepper: _Stepper, times, qb, vb, aero_model, committed) -> Trajecto
     nj = model.pin_model.njoints
     qs, vs, ws, taus = [], [], [], []
     for k, (t, q_b, v_b) in enumerate(zip(times, qb, vb, strict=True)):
-        if committed:
-            w = committed[k]
-            q, v, qdd = full_state(model, q_b, v_b, stepper.kin.evaluate(t))
-            _, tau = hybrid_dynamics(stepper.pin_model, stepper.data, q, v, qdd, w,
-                                     stepper.added_mass)
+        w = committed[k] if committed else None
+        hit = stepper.evaluated(t, q_b, v_b, w)
+        if hit is not None:  # the same numbers, evaluated by the step that started here
+            q, v, tau = hit[:3]
+            w = hit[3] if w is None else w
+        elif committed:
+            q, v, qdd = stepper.state(t, q_b, v_b)
+            _, tau = stepper.torques(t, q, v, qdd, w)
         else:
             q, v, _, tau, w = stepper.evaluate(t, q_b, v_b)
         qs.append(q)

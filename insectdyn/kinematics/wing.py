@@ -54,12 +54,15 @@ class FourierSeries:
         """Angle, rate and acceleration at ``phase = ω t`` for angular frequency ``omega``."""
         a0 = self.mean if mean is None else mean
         q, qd, qdd = a0, 0.0, 0.0
+        # a float phase (a time step's stage) by math's cos and sin, the same values as
+        # numpy's at a third of the call's cost
+        cos, sin = (math.cos, math.sin) if isinstance(phase, float) else (xp.cos, xp.sin)
         for k in range(1, self.order + 1):
             a = self.cos[k - 1] if k <= len(self.cos) else 0.0
             b = self.sin[k - 1] if k <= len(self.sin) else 0.0
             if a == 0.0 and b == 0.0:
                 continue
-            c, s = xp.cos(k * phase), xp.sin(k * phase)
+            c, s = cos(k * phase), sin(k * phase)
             q = q + a * c + b * s
             qd = qd + k * omega * (b * c - a * s)
             qdd = qdd - (k * omega) ** 2 * (a * c + b * s)

@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from insectdyn.dynamics.casadi_twin import CasadiTree
-from insectdyn.dynamics.multibody import forces_vector, hybrid_dynamics
+from insectdyn.dynamics.multibody import base_inertia, forces_vector, hybrid_dynamics
 from insectdyn.errors import ParameterError
 
 
@@ -113,3 +113,21 @@ def test_wrench_vector_checked(hawkmoth):
     bad[4, 2] = np.nan
     with pytest.raises(ParameterError, match="left_deviation"):
         forces_vector(model, bad)
+
+
+def test_base_inertia_depends_on_the_wings_only(hawkmoth):
+    """M_bb and M_bj (what the time step reuses at a repeated time, flight/simulate.py) are
+    bit-for-bit the same at any body pose with the same wing angles, and hybrid_dynamics given
+    them returns what it computes without them, to the bit."""
+    model = hawkmoth.pin_model
+    data = model.createData()
+    added = np.diag(np.arange(1.0, 7.0)) * 1e-6
+    for (q, v, a, f), (q2, *_) in zip(random_states(model, 5, 1), random_states(model, 5, 2),
+                                      strict=True):
+        q2[7:] = q[7:]  # another body pose, the same wings
+        ref = base_inertia(model, data, q, added)
+        other = base_inertia(model, data, q2, added)
+        assert all(np.array_equal(x, y) for x, y in zip(ref, other, strict=True))
+        plain = hybrid_dynamics(model, data, q, v, a[6:], f, added)
+        given = hybrid_dynamics(model, data, q, v, a[6:], f, inertia=other)
+        assert all(np.array_equal(x, y) for x, y in zip(plain, given, strict=True))

@@ -46,6 +46,27 @@ def test_free_flight_records_wake_and_symmetric_loads(hawkmoth, qs_trim):
     assert aero.solver.wake_size() > n0
 
 
+@pytest.mark.parametrize("aero", ["qs", "uvlm"])
+def test_recorded_torques_are_the_dynamics_at_the_recorded_states(hawkmoth, qs_trim, aero):
+    """The record reuses each step's first-stage evaluation (and the wings and base inertia of a
+    repeated time, flight/simulate.py): its joint torques equal hybrid_dynamics evaluated
+    afresh at every recorded state with the recorded wrenches, to the bit, for a stateless and
+    a stateful model."""
+    from insectdyn.dynamics.multibody import full_state, gravity_model, hybrid_dynamics  # noqa: PLC0415
+
+    model = UVLMAero(nc=2, ns=4) if aero == "uvlm" else aero
+    kin = qs_trim.kinematics
+    traj = simulate(hawkmoth, kin, aero=model, x0=qs_trim.x0, steps_per_cycle=16,
+                    t_end=1.5 * kin.period)
+    pm = gravity_model(hawkmoth.pin_model, True, hawkmoth.params.gravity)
+    data = pm.createData()
+    for k, t in enumerate(traj.t):
+        q, v, qdd = full_state(hawkmoth, traj.q[k, :7], traj.v[k, :6], kin.evaluate(t))
+        assert np.array_equal(q, traj.q[k]) and np.array_equal(v, traj.v[k])
+        _, tau = hybrid_dynamics(pm, data, q, v, qdd, traj.wrenches[k])
+        assert np.array_equal(tau, traj.joint_torques[k])
+
+
 def test_half_model_refuses_lateral_motion(hawkmoth, qs_trim):
     x0 = insectdyn.BodyState(qs_trim.x0.q_base, qs_trim.x0.v_base + [0, 0.1, 0, 0, 0, 0])
     with pytest.raises(ParameterError, match="symmetry plane"):

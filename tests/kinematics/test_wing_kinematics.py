@@ -96,3 +96,16 @@ def test_bad_kinematics():
 def test_dict_round_trip():
     kin = _higher_order()
     assert WingKinematics.from_dict(kin.to_dict()) == kin
+
+
+def test_a_float_time_gives_the_values_of_an_array_of_times():
+    """A scalar time (a time step's stage) is evaluated by math's cos and sin, an array of times
+    by numpy's: the same numbers, to the bit (kinematics/wing.py, FourierSeries.evaluate)."""
+    kin = _higher_order()
+    times = np.linspace(0.0, 2 * kin.period, 97)
+    at_once = kin.evaluate(times)
+    for k, t in enumerate(times):
+        one = kin.evaluate(float(t))
+        for key in one.q:
+            for a, b in ((one.q, at_once.q), (one.qd, at_once.qd), (one.qdd, at_once.qdd)):
+                assert np.float64(a[key]) == np.broadcast_to(b[key], times.shape)[k]

@@ -10,7 +10,7 @@ import numpy as np
 
 from insectdyn.aero.uvlm.options import UVLMOptions
 from insectdyn.aero.uvlm.results import UVLMLoads
-from insectdyn.aero.uvlm.surfaces import _Surface
+from insectdyn.aero.uvlm.surfaces import _Surface, cross3
 from insectdyn.aero.uvlm.wake import Sheets, _induced
 
 
@@ -83,9 +83,9 @@ def _panel_loads(
     f_chord = (p_chord.ravel() * area)[:, None] * n
     f_rest = (p_rest.ravel() * area)[:, None] * n
     force = f_chord.sum(axis=0) + f_rest.sum(axis=0) + f_le.sum(axis=0)
-    moment = np.cross(s.bound_mid - s.p, f_chord).sum(axis=0)
-    moment += np.cross(s.colloc - s.p, f_rest).sum(axis=0)
-    moment += np.cross(s.le_mid - s.p, f_le).sum(axis=0)
+    moment = cross3(s.bound_mid - s.p, f_chord).sum(axis=0)
+    moment += cross3(s.colloc - s.p, f_rest).sum(axis=0)
+    moment += cross3(s.le_mid - s.p, f_le).sum(axis=0)
     return p_chord + p_rest + p_lev, force, moment
 
 
@@ -185,7 +185,7 @@ def _make_loads(t, surfaces, forces, moments, pj) -> UVLMLoads:
     moment = np.array(moments)
     m_tot = moment.sum(axis=0)
     for s, f in zip(surfaces, forces, strict=True):
-        m_tot = m_tot + np.cross(s.p, f)
+        m_tot = m_tot + cross3(s.p, f)
     return UVLMLoads(
         t=t, force=force, moment=moment, force_total=force.sum(axis=0), moment_total=m_tot,
         pressure_jump=pj, circulation=[s.gamma.copy() for s in surfaces],

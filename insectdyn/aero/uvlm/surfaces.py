@@ -19,6 +19,19 @@ Pose = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 _ROTATION_TOL = 1e-8
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b along the last axis (broadcast): np.cross's products in its order, so the same
+    bits, without its axis handling, which costs more than the products for a lattice's few
+    rows (six calls a time step)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(np.shape(a), np.shape(b)))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
 class _Surface:
     """Per-lattice precomputed local geometry, current inertial geometry and wake storage."""
 
@@ -97,7 +110,7 @@ class _Surface:
         self.suction_dir = self.loc_suction_dir @ R.T
         self.le_mid = self.loc_le_mid @ R.T + p
         self.rings = np.ascontiguousarray(self.loc_rings @ R.T + p)
-        self.v_colloc = v + np.cross(omega, self.colloc - p)
+        self.v_colloc = v + cross3(omega, self.colloc - p)
         self.a_te = None
         if shed_offset is not None:
             self.rings[-1] = self.te_points(R, p) + shed_offset
@@ -134,7 +147,7 @@ class _Surface:
     def te_velocity(self, pose: Pose) -> np.ndarray:
         """Velocity (ns+1, 3) of the trailing-edge corners."""
         R, p, omega, v = pose
-        return v + np.cross(omega, self.te_points(R, p) - p)
+        return v + cross3(omega, self.te_points(R, p) - p)
 
     def own_matrix(self) -> np.ndarray:
         """Own influence matrix with the current trailing-edge rings."""
