@@ -135,11 +135,11 @@ def _leg_loads(
     g_chord[:, :-1] += g
     g_chord[:, 1:] -= g
     strength = s.sign * np.concatenate([g_span.ravel(), g_chord.ravel()])
-    rel = vinf + u_legs - (s.v + np.cross(s.omega, mids - s.p))
-    f_legs = rho * strength[:, None] * np.cross(rel, vecs)
+    rel = vinf + u_legs - (s.v + cross3(s.omega, mids - s.p))
+    f_legs = rho * strength[:, None] * cross3(rel, vecs)
     f_t = (rho * dgamma_dt.ravel() * s.area)[:, None] * s.normals
     force = f_legs.sum(axis=0) + f_t.sum(axis=0)
-    moment = np.cross(mids - s.p, f_legs).sum(axis=0) + np.cross(s.colloc - s.p, f_t).sum(axis=0)
+    moment = cross3(mids - s.p, f_legs).sum(axis=0) + cross3(s.colloc - s.p, f_t).sum(axis=0)
     k = (nc + 1) * ns
     fs, fc = f_legs[:k].reshape(nc + 1, ns, 3), f_legs[k:].reshape(nc, ns + 1, 3)
     panel = 0.5 * (fs[:-1] + fs[1:]) + 0.5 * (fc[:, :-1] + fc[:, 1:])

@@ -13,7 +13,14 @@ from insectdyn.aero.lattice import Lattice
 from insectdyn.aero.uvlm.loads import _make_loads, _surface_loads
 from insectdyn.aero.uvlm.options import UVLMOptions
 from insectdyn.aero.uvlm.results import UVLMLoads
-from insectdyn.aero.uvlm.surfaces import Pose, _as_pose, _as_vector, _check_lattices, _Surface
+from insectdyn.aero.uvlm.surfaces import (
+    Pose,
+    _as_pose,
+    _as_vector,
+    _check_lattices,
+    _Surface,
+    cross3,
+)
 from insectdyn.aero.uvlm.wake import (
     Sheets,
     _induced,
@@ -305,7 +312,7 @@ def _shed_ratio(surfaces, poses, dt, vinf, prev) -> tuple[float, int]:
         R, p, omega, v = pose
         x = s.te_points(R, p)
         if prev is None:
-            d = (v + np.cross(omega, x - p) - vinf) * dt
+            d = (v + cross3(omega, x - p) - vinf) * dt
         else:
             d = x - s.te_points(*prev[k]) - vinf * dt
         r = float(np.linalg.norm(d, axis=1).max()) / s.panel_chord
