@@ -15,7 +15,8 @@ frequency f may be an unknown; a quadrature state accumulates ∫ψ dt for the m
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -81,7 +82,9 @@ class WingbeatMap:
     - ``wingbeat(s0, p) -> s(T), ∫ψ dt`` (RK4, ``n_steps`` steps);
     - ``tethered(vel_g, omega_y, psi, p) -> mean body-frame aero wrench and mean hold wrench``
       over one wingbeat (body moving at constant ground velocity ``vel_g`` = (v_x, v_z), pitch rate
-      ``omega_y``, attitude ψ).
+      ``omega_y``, attitude ψ), built at its first use: a periodic trim or its implicit
+      derivatives (:mod:`insectdyn.flight.sensitivity`, 15 maps a unit) never call it, and it is
+      a third of a map's graph.
     """
 
     model: InsectModel
@@ -90,7 +93,13 @@ class WingbeatMap:
     n_steps: int
     rhs: ca.Function
     wingbeat: ca.Function
-    tethered: ca.Function
+    tree: CasadiTree = field(repr=False)
+    gravity: bool = True
+
+    @cached_property
+    def tethered(self) -> ca.Function:
+        return _tethered_function(self.model, self.kinematics, self.tree, self.aero,
+                                  self.n_steps, self.gravity)
 
 
 def build_wingbeat_map(model: InsectModel, kinematics: WingKinematics,
@@ -134,8 +143,7 @@ def build_wingbeat_map(model: InsectModel, kinematics: WingKinematics,
     for k in range(n_steps):
         xk = step(xk, k * dtau, pm)
     wingbeat = ca.Function("wingbeat", [s0, pm], [xk[0:6], xk[6]])
-    tethered = _tethered_function(model, kinematics, tree, aero, n_steps, gravity)
-    return WingbeatMap(model, kinematics, aero, n_steps, rhs, wingbeat, tethered)
+    return WingbeatMap(model, kinematics, aero, n_steps, rhs, wingbeat, tree, gravity)
 
 
 def _tethered_function(model, kinematics, tree, aero, n_steps, gravity) -> ca.Function:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from functools import cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -30,8 +31,9 @@ DEFAULT_PRESET = "default"
 
 
 def _read(path: str | Path | None) -> dict[str, Any]:
+    """The parsed preset file (``None``: the package's; read-only to the callers)."""
     if path is None:
-        return tomllib.loads(resources.files("insectdyn.data").joinpath(PRESET_FILE).read_text())
+        return _package_presets()
     p = Path(path)
     if not p.is_file():
         raise ParameterError(f"kinematics preset file {p}: not found")
@@ -39,6 +41,13 @@ def _read(path: str | Path | None) -> dict[str, Any]:
         return tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"kinematics preset file {p}: invalid TOML ({exc})") from None
+
+
+@cache
+def _package_presets() -> dict[str, Any]:
+    """The package's preset file, parsed once per process: a trim, a stability task and a
+    sensitivity unit (52 reads) each read it many times, 2.5 ms a parse."""
+    return tomllib.loads(resources.files("insectdyn.data").joinpath(PRESET_FILE).read_text())
 
 
 def _sections(doc: dict[str, Any]) -> dict[str, dict[str, Any]]:

@@ -118,3 +118,22 @@ def test_qs_body_floquet_ad_equals_differences_of_the_numpy_map(hawkmoth, trims)
     assert fl.aero == "qs+body"
     # measured 1.7e-10 relative (differences with h = 1e-5, O(h²) and round-off)
     assert np.abs(fl.monodromy - fd.monodromy).max() <= 1e-8 * np.abs(fl.monodromy).max()
+
+
+def test_a_wingbeat_map_builds_its_tethered_function_only_when_asked(hawkmoth, trims):
+    """The periodic residual (a trim's, and the implicit derivatives' 15 maps a unit) does not
+    build the tethered graph; asked, it is the graph ``_tethered_function`` builds."""
+    from insectdyn.flight.casadi_trim import periodic_residual
+    from insectdyn.flight.symbolic import _tethered_function
+
+    tr = trims[2.0]
+    aero = QuasiSteadyBody().bind(hawkmoth)
+    wm = build_wingbeat_map(hawkmoth, tr.kinematics, aero, n_steps=8)
+    G = periodic_residual(wm, hawkmoth, tr.kinematics, tr.speed)
+    G(np.zeros(7) + 0.1)
+    assert "tethered" not in vars(wm)
+    args = (np.array([2.0, 0.1]), 0.3, -0.2, tr.parameters)
+    direct = _tethered_function(hawkmoth, tr.kinematics, wm.tree, aero, 8, True)(*args)
+    for got, want in zip(wm.tethered(*args), direct, strict=True):
+        assert np.array_equal(np.array(got), np.array(want))
+    assert wm.tethered is wm.tethered  # built once

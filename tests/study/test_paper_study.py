@@ -532,3 +532,21 @@ def test_unconverged_derivatives_are_marked(tmp_path, monkeypatch, hawkmoth):
     assert "fast subsidence‡" in t2 and warning in t2
     t1 = (out / "table1_pairs.md").read_text()
     assert "‡" not in t1  # the trims are converged
+
+
+def test_a_wingbeat_drawn_twice_is_flown_once(monkeypatch, hawkmoth):
+    """A model's report and the paired Fig. 2 draw the same trimmed wingbeat: the second
+    :func:`snapshot_frame` of the same model, task and trim is the first one's flight; another
+    task is flown."""
+    from insectdyn.flight import trim
+    from insectdyn.study import frames
+
+    tr = trim(hawkmoth, 1.0, n_steps=16).to_dict()
+    flown = []
+    fly = frames._fly
+    monkeypatch.setattr(frames, "_fly", lambda *a: flown.append(a) or fly(*a))
+    first = frames.snapshot_frame(hawkmoth, tr, StudyTask("qs", 1.0, 16))
+    again = frames.snapshot_frame(hawkmoth, tr, StudyTask("qs", 1.0, 16))
+    assert again is first and len(flown) == 1
+    other = frames.snapshot_frame(hawkmoth, tr, StudyTask("qs+body", 1.0, 16))
+    assert len(flown) == 2 and other is not first
