@@ -82,9 +82,9 @@ class WingbeatMap:
     - ``wingbeat(s0, p) -> s(T), ∫ψ dt`` (RK4, ``n_steps`` steps);
     - ``tethered(vel_g, omega_y, psi, p) -> mean body-frame aero wrench and mean hold wrench``
       over one wingbeat (body moving at constant ground velocity ``vel_g`` = (v_x, v_z), pitch rate
-      ``omega_y``, attitude ψ), built at its first use: a periodic trim or its implicit
-      derivatives (:mod:`insectdyn.flight.sensitivity`, 15 maps a unit) never call it, and it is
-      a third of a map's graph.
+      ``omega_y``, attitude ψ), built at its first use (from ``tree`` and ``gravity``): a
+      periodic trim or its implicit derivatives (:mod:`insectdyn.flight.sensitivity`, 15 maps a
+      unit) never call it, and building it is a third to a half of building a map.
     """
 
     model: InsectModel
