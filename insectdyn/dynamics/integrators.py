@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from insectdyn.errors import ConvergenceError
 from insectdyn.validation import require_range
+from insectdyn.vector import cross3
 
 Accel = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
@@ -35,23 +36,15 @@ def _dexpinv(theta: np.ndarray, xi: np.ndarray) -> np.ndarray:
     return xi + 0.5 * b1.vector + b2.vector / 12.0
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b of two 3-vectors: np.cross's arithmetic (same products, same order, so the same
-    bits) without its axis handling, which cost more than the product here (~20 % of a UVLM
-    time step, six products per retraction)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product of quaternions stored xyzw."""
     av, aw, bv, bw = a[:3], a[3], b[:3], b[3]
-    return np.concatenate([aw * bv + bw * av + _cross(av, bv), [aw * bw - av @ bv]])
+    return np.concatenate([aw * bv + bw * av + cross3(av, bv), [aw * bw - av @ bv]])
 
 
 def _quat_rotate(qt: np.ndarray, x: np.ndarray) -> np.ndarray:
     u, w = qt[:3], qt[3]
-    return x + 2 * w * _cross(u, x) + 2 * _cross(u, _cross(u, x))
+    return x + 2 * w * cross3(u, x) + 2 * cross3(u, cross3(u, x))
 
 
 def _exp_se3(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -67,7 +60,7 @@ def _exp_se3(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         c1, c2 = (1 - np.cos(a)) / a**2, (a - np.sin(a)) / a**3
         w = np.cos(a / 2)
     quat = np.concatenate([s_half * om, [w]])
-    p = nu + c1 * _cross(om, nu) + c2 * _cross(om, _cross(om, nu))
+    p = nu + c1 * cross3(om, nu) + c2 * cross3(om, cross3(om, nu))
     return p, quat / np.linalg.norm(quat)
 
 

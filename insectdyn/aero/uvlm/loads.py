@@ -10,8 +10,9 @@ import numpy as np
 
 from insectdyn.aero.uvlm.options import UVLMOptions
 from insectdyn.aero.uvlm.results import UVLMLoads
-from insectdyn.aero.uvlm.surfaces import _Surface, cross3
+from insectdyn.aero.uvlm.surfaces import _Surface
 from insectdyn.aero.uvlm.wake import Sheets, _induced
+from insectdyn.vector import cross3
 
 
 def _panel_loads(

@@ -13,14 +13,7 @@ from insectdyn.aero.lattice import Lattice
 from insectdyn.aero.uvlm.loads import _make_loads, _surface_loads
 from insectdyn.aero.uvlm.options import UVLMOptions
 from insectdyn.aero.uvlm.results import UVLMLoads
-from insectdyn.aero.uvlm.surfaces import (
-    Pose,
-    _as_pose,
-    _as_vector,
-    _check_lattices,
-    _Surface,
-    cross3,
-)
+from insectdyn.aero.uvlm.surfaces import Pose, _as_pose, _as_vector, _check_lattices, _Surface
 from insectdyn.aero.uvlm.wake import (
     Sheets,
     _induced,
@@ -30,6 +23,7 @@ from insectdyn.aero.uvlm.wake import (
     _wing_sheets,
 )
 from insectdyn.errors import ParameterError, StepRejected
+from insectdyn.vector import cross3
 
 __all__ = ["UVLMSolver"]
 

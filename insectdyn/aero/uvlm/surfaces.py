@@ -11,25 +11,13 @@ from insectdyn.aero.lattice import Lattice
 from insectdyn.aero.uvlm.options import UVLMOptions
 from insectdyn.errors import ParameterError
 from insectdyn.validation import require_finite_array
+from insectdyn.vector import cross3
 
 #: (R local->inertial (3,3), origin p (3,), angular velocity omega (3,), origin velocity v (3,)),
 #: all in the inertial frame.
 Pose = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 _ROTATION_TOL = 1e-8
-
-
-def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b along the last axis (broadcast): np.cross's products in its order, so the same
-    bits, without its axis handling, which costs more than the products for a lattice's few
-    rows (six calls a time step)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out = np.empty(np.broadcast_shapes(np.shape(a), np.shape(b)))
-    out[..., 0] = a1 * b2 - a2 * b1
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
 
 
 class _Surface:
