@@ -89,6 +89,9 @@ def hybrid_dynamics(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarr
     ``inertia``: :func:`base_inertia` at this wing configuration, if already known (then
     ``added_mass`` is in it), else computed here.
     """
+    if inertia is not None and added_mass is not None:
+        raise ParameterError("hybrid_dynamics: give the added mass to base_inertia (it is in "
+                             "the inertia passed), not beside it")
     fext = forces_vector(model, wrenches)
     a = np.concatenate([np.zeros(6), qdd_joints])
     tau0 = pin.rnea(model, data, q, v, a, fext).copy()

@@ -131,3 +131,13 @@ def test_base_inertia_depends_on_the_wings_only(hawkmoth):
         plain = hybrid_dynamics(model, data, q, v, a[6:], f, added)
         given = hybrid_dynamics(model, data, q, v, a[6:], f, inertia=other)
         assert all(np.array_equal(x, y) for x, y in zip(plain, given, strict=True))
+
+
+def test_an_inertia_and_an_added_mass_together_are_refused(hawkmoth):
+    """The added mass belongs in base_inertia; given beside an inertia it would be ignored."""
+    model = hawkmoth.pin_model
+    data = model.createData()
+    q, v, a, f = next(iter(random_states(model, 1, 3)))
+    inertia = base_inertia(model, data, q)
+    with pytest.raises(ParameterError, match="added mass"):
+        hybrid_dynamics(model, data, q, v, a[6:], f, np.eye(6) * 1e-6, inertia=inertia)
