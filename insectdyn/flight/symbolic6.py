@@ -29,7 +29,7 @@ import numpy as np
 from insectdyn.aero.base import AeroModel
 from insectdyn.dynamics.casadi_twin import CasadiTree, quat_to_matrix
 from insectdyn.errors import ParameterError
-from insectdyn.flight.symbolic import body_wrench_terms
+from insectdyn.flight.symbolic import body_wrench_terms, phase_march
 from insectdyn.kinematics.wing import SIDES, WingKinematics
 from insectdyn.model.urdf import InsectModel
 
@@ -142,10 +142,7 @@ def build_wingbeat_map6(model: InsectModel, kinematics: WingKinematics, aero: Ae
     k4 = fp(x + dtau * k3, tau + dtau)
     step = ca.Function("step6", [x, tau, P], [x + dtau / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
     s0, Pm = ca.MX.sym("s0", 10), ca.MX.sym("P", 7)
-    xk = s0
-    for k in range(n_steps):
-        xk = step(xk, k * dtau, Pm)
-    wingbeat = ca.Function("wingbeat6", [s0, Pm], [xk])
+    wingbeat = ca.Function("wingbeat6", [s0, Pm], [phase_march(step, s0, Pm, n_steps)])
     return WingbeatMap6(n_steps, rhs, wingbeat, _tethered6(model, kinematics, tree, aero, n_steps))
 
 

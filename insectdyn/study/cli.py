@@ -72,8 +72,9 @@ def add_parser(sub) -> None:
                    help=f"wing models, one folder each, of {', '.join(names)} (default: "
                         f"{' '.join(_default_models())})")
     p.add_argument("--quick", action="store_true",
-                   help="coarse resolution for trying things (UVLM 2 x 4 panels a wing, fewer "
-                        "steps per wingbeat), into OUT/quick/, never mixed with the default")
+                   help="coarse resolution for trying things (UVLM 2 x 4 panels a wing, a 16 x 10 "
+                        "body mesh, fewer steps per wingbeat), into OUT/quick/, never mixed "
+                        "with the default")
     p.add_argument("--speeds", type=float, nargs="+", default=[0.0, 1.0, 2.0, 3.0, 4.0],
                    help="flight speeds, m/s")
     p.add_argument("--steps", type=int, default=None,

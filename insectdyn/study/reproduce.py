@@ -24,7 +24,6 @@ each wing model of :data:`DEFAULT_MODELS` that is registered, each in its own fo
 from __future__ import annotations
 
 import csv
-import inspect
 import json
 import math
 import sys
@@ -47,6 +46,7 @@ from insectdyn.study.report import has_body, task_status
 from insectdyn.study.store import TaskStore, study_manifest, write_atomic
 from insectdyn.study.tasks import (
     StudyTask,
+    accepted_options,
     calibrated_preset,
     continuation_speeds,
     start_model,
@@ -69,9 +69,13 @@ converge at 0-3 m/s, not at 4 m/s (neither do the wings alone's there, with the 
 inputs), and its ten tasks with ``uvlm`` take most of the study's time (docs/validation.md,
 "The paper's study with `uvlm+body`")."""
 
-QUICK_OPTIONS = {"nc": 2, "ns": 4}
-"""``--quick``: the model options a coarse run passes where the model's class takes them (the
-UVLM lattice: 2 chordwise by 4 spanwise panels a wing instead of 4 by 8)."""
+QUICK_OPTIONS = {"nc": 2, "ns": 4, "n_axial": 16, "n_circ": 10}
+"""``--quick``: the model options a coarse run passes where the model's class takes them: the
+UVLM lattice 2 chordwise by 4 spanwise panels a wing instead of 4 by 8, and ``uvlm+body``'s
+body mesh 16 axial by 10 circumferential panels instead of 32 by 20 (160 panels instead of
+640, the default halved each way: the body had made a --quick ``uvlm+body`` task 2-5 times
+a ``uvlm`` one; its --quick trims at 0-3 m/s moved by at most 0.02 Hz and 0.07 deg,
+docs/validation.md, "The --quick resolution")."""
 QUICK_STEPS_FRACTION = 0.3
 """``--quick``: time steps per wingbeat as this fraction of the model's default (at least 16):
 24 for the quasi-steady models (80), 16 for the UVLM (40)."""
@@ -84,8 +88,7 @@ def resolution(aero: str, quick: bool = False, n_steps: int | None = None,
     cls = model_class(aero)
     if not quick:
         return n_steps, ()
-    accepted = inspect.signature(cls.__init__).parameters
-    options = tuple(sorted((k, v) for k, v in QUICK_OPTIONS.items() if k in accepted))
+    options = accepted_options(aero, QUICK_OPTIONS)
     steps = max(16, round(QUICK_STEPS_FRACTION * cls.default_steps_per_wingbeat))
     return (steps if n_steps is None else n_steps), options
 

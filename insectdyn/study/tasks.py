@@ -100,8 +100,9 @@ class StudyTask:
         this one's; without a ``start``, the task at the nearest lower speed of
         ``continue_from``, whose periodic orbit the trim continues from where its own does
         not converge; else None."""
-        if self.start is not None:
-            return replace(self, aero=self.start, start=None)
+        if self.start is not None:  # with the options its model takes (not the body's mesh)
+            return replace(self, aero=self.start, start=None,
+                           options=accepted_options(self.start, dict(self.options)))
         if self.continues:
             return replace(self, speed=self.continue_from[-1],
                            continue_from=self.continue_from[:-1])
@@ -128,6 +129,14 @@ class StudyTask:
         if "half_model" not in inspect.signature(cls.__init__).parameters:
             return self.aero_model(model)
         return cls(**dict(self.options), half_model=False).bind(model)
+
+
+def accepted_options(aero: str, options: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
+    """Those of ``options`` that the class of ``aero`` takes, as :attr:`StudyTask.options`
+    (sorted pairs): one resolution's options (e.g. --quick's lattice and body mesh) for every
+    model of a study."""
+    accepted = inspect.signature(model_class(aero).__init__).parameters
+    return tuple(sorted((k, v) for k, v in options.items() if k in accepted))
 
 
 def lateral_by_default(aero: str) -> bool:
@@ -397,7 +406,7 @@ def kernel_warmups(tasks: Sequence[StudyTask]) -> list[StudyTask]:
     for t in tasks:
         if not model_class(t.aero).has_casadi_form:
             kept.setdefault((t.aero, t.options), t)
-    starts = {(t.start, t.options) for t in kept.values()}
+    starts = {(t.parent.aero, t.parent.options) for t in kept.values() if t.start is not None}
     return [t for key, t in kept.items() if key not in starts]
 
 
@@ -434,5 +443,6 @@ def no_trim() -> dict[str, Any]:
             "residual": math.inf, "converged": False, "method": "failed"}
 
 
-__all__ = ["StudyTask", "compile_kernels", "continuation_speeds", "kernel_warmups",
-           "lateral_by_default", "no_trim", "run_lateral", "run_task", "start_model"]
+__all__ = ["StudyTask", "accepted_options", "compile_kernels", "continuation_speeds",
+           "kernel_warmups", "lateral_by_default", "no_trim", "run_lateral", "run_task",
+           "start_model"]

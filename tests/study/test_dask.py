@@ -119,6 +119,8 @@ def test_kernel_warmups_one_per_numba_model_and_options():
 
     tasks = [t for a in ("qs", "qs+body", "uvlm", "uvlm+body") for t in study_tasks(a, SPEEDS)]
     assert [t.key for t in kernel_warmups(tasks)] == [f"uvlm+body_{float(SPEEDS[0]):.2f}"]
+    quick = [t for a in ("uvlm", "uvlm+body") for t in study_tasks(a, SPEEDS, quick=True)]
+    assert [t.key for t in kernel_warmups(quick)] == [f"uvlm+body_{float(SPEEDS[0]):.2f}_quick"]
     wings = study_tasks("uvlm", SPEEDS) + study_tasks("uvlm", SPEEDS, quick=True)
     assert [(t.aero, t.resolution) for t in kernel_warmups(wings)] == [
         ("uvlm", "default"), ("uvlm", "quick")]

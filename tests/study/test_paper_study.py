@@ -293,6 +293,11 @@ def test_quick_and_default_never_mix(tmp_path):
     assert isinstance(am, UVLMAero) and (am.nc, am.ns) == (2, 4)
     assert full.aero_model(None) == "uvlm"
     assert study_tasks("qs", [0.0], quick=True)[0].options == ()  # qs takes no nc, ns
+    # the body mesh only where the model has one (uvlm takes no n_axial, n_circ)
+    body = study_tasks("uvlm+body", [1.0], quick=True)[0]
+    assert dict(body.options) == {"nc": 2, "ns": 4, "n_axial": 16, "n_circ": 10}
+    assert study_tasks("uvlm+body", [1.0])[0].options == ()
+    assert body.parent == quick  # the wings' own quick task, without the body's mesh
 
 
 def test_lateral_analysis_is_part_of_the_task_key_and_spec():

@@ -237,3 +237,25 @@ def test_the_4ms_uvlm_trim_finds_no_root_from_its_own_start_nor_from_the_3ms_orb
         "stroke_plane_deg"] != below["trim"]["kinematics"]["stroke_plane_deg"]
     assert out["trim"]["method"] == "averaged" and not out["trim"]["converged"]
     assert "averaged trim neither" in out["error"] and "stability" not in out
+
+
+def test_the_quick_body_mesh_moves_a_quick_trim_by_little(hawkmoth):
+    """--quick's body mesh (16 x 10 panels, ``reproduce.QUICK_OPTIONS``) against the default
+    32 x 20 at the quick lattice and steps, 1 m/s, both started from the same quick ``uvlm``
+    trim: measured 0.012 Hz, 0.022 deg (phi), 0.046 deg (alpha) apart (at 0-3 m/s at most 0.02 Hz
+    and 0.07 deg, docs/validation.md, "The --quick resolution"); asserted to 0.05 Hz and 0.1
+    deg, the issue's tolerance of a converged Table 1, far below the quick resolution's own
+    error (hover f 23.6 Hz at --quick against 26.1 at the default)."""
+    from insectdyn.aero import model_class
+
+    wings, body = (study_tasks(a, [1.0], quick=True)[0] for a in ("uvlm", "uvlm+body"))
+    start = trim(hawkmoth, 1.0, aero=wings.aero_model(hawkmoth), n_steps=wings.n_steps)
+    assert start.converged
+    options = dict(body.options)
+    fine = model_class("uvlm+body")(**{**options, "n_axial": 32, "n_circ": 20}).bind(hawkmoth)
+    coarse, default = (trim(hawkmoth, 1.0, aero=a, n_steps=body.n_steps, initial=start)
+                       for a in (body.aero_model(hawkmoth), fine))
+    assert coarse.converged and default.converged
+    assert coarse.frequency_hz == pytest.approx(default.frequency_hz, abs=0.05)
+    assert coarse.phi_mean_deg == pytest.approx(default.phi_mean_deg, abs=0.1)
+    assert coarse.alpha_mean_deg == pytest.approx(default.alpha_mean_deg, abs=0.1)
