@@ -145,12 +145,15 @@ def build_wingbeat_map(model: InsectModel, kinematics: WingKinematics,
 
 
 def phase_march(step: ca.Function, x0: ca.MX, p: ca.MX, n_steps: int) -> ca.MX:
-    """The state after ``n_steps`` calls ``x ← step(x, k/n_steps, p)``, k = 0 … n−1 (one
-    wingbeat in phase), as one CasADi ``mapaccum`` node: the same operations as the unrolled
-    loop, to the bit, with its Jacobians built in a fifth less time."""
-    steps = step.mapaccum("steps", n_steps)
-    taus = ca.DM(np.arange(n_steps) * (1.0 / n_steps)).T  # k dτ, as the loop had it
-    return steps(x0, taus, ca.repmat(p, 1, n_steps))[:, -1]
+    """The state after ``n_steps`` calls ``x ← step(x, k dτ, p)``, k = 0 … n−1, dτ = 1/n (one
+    wingbeat in phase), unrolled: the graph of the 3- and the 6-dof wingbeat maps.  (One
+    ``mapaccum`` node instead gives the same numbers to the bit and is no faster: its Jacobian
+    6-11 % slower to evaluate at 80 and 24 steps, benchmarks/README.md, "Twentieth session".)"""
+    dtau = 1.0 / n_steps
+    xk = x0
+    for k in range(n_steps):
+        xk = step(xk, k * dtau, p)
+    return xk
 
 
 def _tethered_function(model, kinematics, tree, aero, n_steps, gravity) -> ca.Function:
