@@ -43,7 +43,6 @@ import math
 import re
 import time
 from dataclasses import dataclass, field, replace
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -56,7 +55,7 @@ from insectdyn.flight.results import Progress, TrimResult, no_progress, with_tri
 from insectdyn.flight.sensitivity import trim_sensitivity
 from insectdyn.kinematics.presets import (
     DEFAULT_PRESET,
-    PRESET_FILE,
+    default_preset_path,
     kinematics_preset,
     preset_columns,
     preset_ranges,
@@ -341,10 +340,6 @@ def preset_section(aero: str, fits: list[SpeedFit], params_path: str = "") -> st
         for k, vals in res.items()) + " }  # trim minus paper")
     lines.append(f"reproduces_paper = [{', '.join(inside)}]  # within 0.05 Hz and 0.1 deg")
     return "\n".join(lines) + "\n"
-
-
-def default_preset_path() -> Path:
-    return Path(str(resources.files("insectdyn.data").joinpath(PRESET_FILE)))
 
 
 def write_preset(aero: str, fits: list[SpeedFit], path: str | Path | None = None,

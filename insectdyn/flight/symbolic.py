@@ -125,23 +125,27 @@ def build_wingbeat_map(model: InsectModel, kinematics: WingKinematics,
     rhs = ca.Function("rhs", [s, tau, p], [ds])
 
     # One RK4 step in phase: dτ = 1/N, dt = dτ / f; state (s, ∫ψ dt).
-    x = ca.SX.sym("x", 7)
-    dtau = 1.0 / n_steps
-
     def f_ext(xx, tt):
         d = rhs(xx[0:6], tt, p)
         return ca.vertcat(d, xx[PSI]) / p[0]
 
-    k1 = f_ext(x, tau)
-    k2 = f_ext(x + dtau / 2 * k1, tau + dtau / 2)
-    k3 = f_ext(x + dtau / 2 * k2, tau + dtau / 2)
-    k4 = f_ext(x + dtau * k3, tau + dtau)
-    step = ca.Function("step", [x, tau, p], [x + dtau / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    step = rk4_phase_step("step", f_ext, ca.SX.sym("x", 7), tau, p, n_steps)
     s0 = ca.MX.sym("s0", 6)
     pm = ca.MX.sym("p", 3)
     xk = phase_march(step, ca.vertcat(s0, 0), pm, n_steps)
     wingbeat = ca.Function("wingbeat", [s0, pm], [xk[0:6], xk[6]])
     return WingbeatMap(model, kinematics, aero, n_steps, rhs, wingbeat, tree, gravity)
+
+
+def rk4_phase_step(name: str, f, x: ca.SX, tau: ca.SX, p: ca.SX, n_steps: int) -> ca.Function:
+    """One classical RK4 step ``(x, τ, p) -> x(τ + dτ)`` of dx/dτ = f(x, τ), dτ = 1/n_steps (a
+    wingbeat's phase), as a CasADi function: the step of the 3- and the 6-dof wingbeat maps."""
+    dtau = 1.0 / n_steps
+    k1 = f(x, tau)
+    k2 = f(x + dtau / 2 * k1, tau + dtau / 2)
+    k3 = f(x + dtau / 2 * k2, tau + dtau / 2)
+    k4 = f(x + dtau * k3, tau + dtau)
+    return ca.Function(name, [x, tau, p], [x + dtau / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
 
 
 def phase_march(step: ca.Function, x0: ca.MX, p: ca.MX, n_steps: int) -> ca.MX:

@@ -29,7 +29,7 @@ import numpy as np
 from insectdyn.aero.base import AeroModel
 from insectdyn.dynamics.casadi_twin import CasadiTree, quat_to_matrix
 from insectdyn.errors import ParameterError
-from insectdyn.flight.symbolic import body_wrench_terms, phase_march
+from insectdyn.flight.symbolic import body_wrench_terms, phase_march, rk4_phase_step
 from insectdyn.kinematics.wing import SIDES, WingKinematics
 from insectdyn.model.urdf import InsectModel
 
@@ -130,17 +130,8 @@ def build_wingbeat_map6(model: InsectModel, kinematics: WingKinematics, aero: Ae
     a_b = -ca.solve(M_bb if M_A is None else M_bb + ca.DM(M_A), tau0[0:6])
     rhs = ca.Function("rhs6", [s, tau, P], [ca.vertcat(quat_rate(s[0:4], s[7:10]), a_b)])
 
-    x = ca.SX.sym("x", 10)
-    dtau = 1.0 / n_steps
-
-    def fp(xx, tt):
-        return rhs(xx, tt, P) / P[0]
-
-    k1 = fp(x, tau)
-    k2 = fp(x + dtau / 2 * k1, tau + dtau / 2)
-    k3 = fp(x + dtau / 2 * k2, tau + dtau / 2)
-    k4 = fp(x + dtau * k3, tau + dtau)
-    step = ca.Function("step6", [x, tau, P], [x + dtau / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+    step = rk4_phase_step("step6", lambda xx, tt: rhs(xx, tt, P) / P[0], ca.SX.sym("x", 10),
+                          tau, P, n_steps)
     s0, Pm = ca.MX.sym("s0", 10), ca.MX.sym("P", 7)
     wingbeat = ca.Function("wingbeat6", [s0, Pm], [phase_march(step, s0, Pm, n_steps)])
     return WingbeatMap6(n_steps, rhs, wingbeat, _tethered6(model, kinematics, tree, aero, n_steps))

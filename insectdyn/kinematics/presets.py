@@ -9,6 +9,7 @@ tabulated speeds the columns are interpolated linearly.
 
 from __future__ import annotations
 
+import copy
 import math
 import tomllib
 from functools import cache
@@ -30,24 +31,30 @@ PRESET_FILE = "kinematics_presets.toml"
 DEFAULT_PRESET = "default"
 
 
+def default_preset_path() -> Path:
+    """The package's preset file, ``kinematics_presets.toml``."""
+    return Path(str(resources.files("insectdyn.data").joinpath(PRESET_FILE)))
+
+
 def _read(path: str | Path | None) -> dict[str, Any]:
-    """The parsed preset file (``None``: the package's; read-only to the callers)."""
-    if path is None:
-        return _package_presets()
-    p = Path(path)
+    """The parsed preset file (``None``: the package's), read-only to the callers: parsed once
+    per version of the file (its path, modification time and size), so that a trim, a
+    stability task and a sensitivity unit (52 reads) do not parse it again (2.5 ms a parse),
+    and a file rewritten meanwhile (``insectdyn calibrate``'s ``write_preset``) is read anew."""
+    p = default_preset_path() if path is None else Path(path)
     if not p.is_file():
         raise ParameterError(f"kinematics preset file {p}: not found")
-    try:
-        return tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"kinematics preset file {p}: invalid TOML ({exc})") from None
+    st = p.stat()
+    return _parse(str(p.resolve()), st.st_mtime_ns, st.st_size)
 
 
 @cache
-def _package_presets() -> dict[str, Any]:
-    """The package's preset file, parsed once per process: a trim, a stability task and a
-    sensitivity unit (52 reads) each read it many times, 2.5 ms a parse."""
-    return tomllib.loads(resources.files("insectdyn.data").joinpath(PRESET_FILE).read_text())
+def _parse(path: str, mtime_ns: int, size: int) -> dict[str, Any]:
+    """The TOML of ``path`` at that modification time and size (the cache's key)."""
+    try:
+        return tomllib.loads(Path(path).read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"kinematics preset file {path}: invalid TOML ({exc})") from None
 
 
 def _sections(doc: dict[str, Any]) -> dict[str, dict[str, Any]]:
@@ -65,7 +72,8 @@ def preset_names(path: str | Path | None = None) -> list[str]:
 def preset_section(name: str, path: str | Path | None = None) -> dict[str, Any] | None:
     """The section ``name`` of the preset file as written (columns, fit residual, flags), or
     None if the file has none."""
-    return _sections(_read(path)).get(name)
+    section = _sections(_read(path)).get(name)
+    return None if section is None else copy.deepcopy(section)  # the parse is shared
 
 
 def _load_table(preset: str = DEFAULT_PRESET, path: str | Path | None = None,

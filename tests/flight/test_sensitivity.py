@@ -17,7 +17,6 @@ from insectdyn.cli import main
 from insectdyn.errors import ParameterError
 from insectdyn.flight.calibrate import (
     _trim_at,
-    default_preset_path,
     fit_broyden,
     fit_speed,
     paper_targets,
@@ -25,7 +24,7 @@ from insectdyn.flight.calibrate import (
 )
 from insectdyn.flight.sensitivity import _base_value, _Setting, _values, retrim
 from insectdyn.flight.trim import trim
-from insectdyn.kinematics.presets import kinematics_preset, preset_names
+from insectdyn.kinematics.presets import default_preset_path, kinematics_preset, preset_names
 from insectdyn.model import load_model
 
 RETRIM_STEP = {"deg": 0.01, "L": 1e-4}

@@ -21,10 +21,9 @@ from insectdyn.aero import UVLMAero
 from insectdyn.aero.frame import AeroFrame
 from insectdyn.cli import main
 from insectdyn.errors import ConvergenceError
-from insectdyn.flight.calibrate import default_preset_path
 from insectdyn.flight.results import TrimResult
 from insectdyn.flight.sensitivity import DEFAULT_INPUTS
-from insectdyn.kinematics.presets import preset_ranges
+from insectdyn.kinematics.presets import default_preset_path, preset_ranges
 from insectdyn.study import inputs_report
 from insectdyn.study.inputs_report import CALIBRATED_TITLE, SENSITIVITY_TITLE
 from insectdyn.study.report import AVERAGED, MISSING, mode_shifts, task_status
